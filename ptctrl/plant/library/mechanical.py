@@ -1,0 +1,134 @@
+"""Rotational mechanics: housing, inertia, ideal gear, compliant shaft, bearing friction.
+
+Sign convention: ``flange.tau`` is the torque acting on the component through that
+flange (see :mod:`ptctrl.plant.connectors`).
+"""
+
+from __future__ import annotations
+
+
+import casadi as ca
+
+from ptctrl.plant.component import Component, Equations, Mode, Parameter
+
+__all__ = ["BearingFriction", "Fixed", "IdealGear", "Inertia", "SpringDamper"]
+
+
+class Fixed(Component):
+    """Housing: holds its flange at zero speed and takes any reaction torque."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.flange = self.add_flange("flange")
+
+    def equations(self, eq: Equations) -> None:
+        eq.ground(self.flange.w)
+
+
+class Inertia(Component):
+    """Rigid rotating body: ``J ẇ = τ_a + τ_b``.
+
+    ``flange_b`` is optional (a free shaft end carries no torque).
+    """
+
+    J = Parameter("kg*m^2", default=1.0, positive=True, doc="moment of inertia")
+
+    def __init__(self, name: str, *, w_start: float = 0.0) -> None:
+        super().__init__(name)
+        self.flange_a = self.add_flange("flange_a")
+        self.flange_b = self.add_flange("flange_b", optional=True)
+        self.w = self.add_state("w", "rad/s", start=w_start, motion=True, doc="speed")
+
+    def equations(self, eq: Equations) -> None:
+        w = self.w.sym
+        eq.rigid(self.flange_a.w, w)
+        eq.rigid(self.flange_b.w, w)
+        eq.add(self.J * eq.der(w) - self.flange_a.tau - self.flange_b.tau)
+        eq.energy(kinetic=0.5 * self.J * w**2)
+
+
+class IdealGear(Component):
+    """Rigid gear pair ``w_a = ratio · w_b`` with direction-dependent efficiency.
+
+    Power flowing from ``flange_a`` to ``flange_b`` (mode ``forward``) leaves
+    ``efficiency_forward`` of it at ``flange_b``: ``τ_b = -η_f · ratio · τ_a``; power
+    flowing back (mode ``reverse``) gives ``τ_a = -η_r · τ_b / ratio``. The mode follows
+    the sign of the power entering at ``flange_a`` (guarded, so it switches as an event).
+    With both efficiencies 1 the gear is lossless in either mode.
+    """
+
+    ratio = Parameter("1", default=1.0, doc="speed ratio w_a / w_b")
+    efficiency_forward = Parameter("1", default=1.0, lower=0.0, upper=1.0, positive=True,
+                                   doc="efficiency for power flowing a -> b")
+    efficiency_reverse = Parameter("1", default=1.0, lower=0.0, upper=1.0, positive=True,
+                                   doc="efficiency for power flowing b -> a")
+    modes_declared = (Mode("power_flow", ("forward", "reverse"), "forward"),)
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.flange_a = self.add_flange("flange_a")
+        self.flange_b = self.add_flange("flange_b")
+
+    def equations(self, eq: Equations) -> None:
+        a, b = self.flange_a, self.flange_b
+        eq.rigid(a.w, b.w, self.ratio)
+        if eq.modes["power_flow"] == "forward":
+            eq.add(b.tau + self.efficiency_forward * self.ratio * a.tau)
+            eq.guard(a.tau * a.w, "power_flow", "reverse")
+        else:
+            eq.add(a.tau + self.efficiency_reverse * b.tau / self.ratio)
+            eq.guard(b.tau * b.w, "power_flow", "forward")
+        eq.energy(dissipated=a.tau * a.w + b.tau * b.w)
+
+
+class SpringDamper(Component):
+    """Torsional spring and damper in parallel; relative angle ``phi_rel`` is a state.
+
+    ``τ = c · φ_rel + d · (w_b − w_a)`` acts on ``flange_b`` and ``−τ`` on ``flange_a``,
+    with ``φ̇_rel = w_b − w_a``. Relative (not absolute) angles keep the state bounded in
+    vehicle runs (Modelica's ``PartialCompliantWithRelativeStates``).
+    """
+
+    c = Parameter("N*m/rad", default=1e4, lower=0.0, doc="torsional stiffness")
+    d = Parameter("N*m*s/rad", default=0.0, lower=0.0, doc="torsional damping")
+
+    def __init__(self, name: str, *, phi_start: float = 0.0) -> None:
+        super().__init__(name)
+        self.flange_a = self.add_flange("flange_a")
+        self.flange_b = self.add_flange("flange_b")
+        self.phi_rel = self.add_state("phi_rel", "rad", start=phi_start,
+                                      doc="angle of flange_b relative to flange_a")
+        self.tau = self.add_algebraic("tau", "N*m", doc="shaft torque (on flange_b, negated)")
+
+    def equations(self, eq: Equations) -> None:
+        a, b = self.flange_a, self.flange_b
+        w_rel = b.w - a.w
+        eq.add(eq.der(self.phi_rel.sym) - w_rel)
+        eq.add(self.tau.sym - (self.c * self.phi_rel.sym + self.d * w_rel))
+        eq.add(b.tau + self.tau.sym, a.tau - self.tau.sym)
+        eq.energy(potential=0.5 * self.c * self.phi_rel.sym**2, dissipated=self.d * w_rel**2)
+
+
+class BearingFriction(Component):
+    """Bearing between a shaft (``flange``) and the housing: viscous plus Coulomb drag.
+
+    ``τ = −(d · w + τ_c · tanh(w / w_reg))`` on the shaft. The Coulomb part is
+    regularised over ``w_reg`` (a smooth, differentiable law for linearization and MPC;
+    use :class:`~ptctrl.plant.library.clutches.FrictionClutch` for true stick-slip).
+    """
+
+    d = Parameter("N*m*s/rad", default=0.0, lower=0.0, doc="viscous coefficient")
+    tau_coulomb = Parameter("N*m", default=0.0, lower=0.0, doc="Coulomb friction torque")
+    w_reg = Parameter("rad/s", default=0.1, positive=True, doc="regularisation speed")
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.flange = self.add_flange("flange")
+
+    def equations(self, eq: Equations) -> None:
+        w = self.flange.w
+        drag = self.d * w + self.tau_coulomb * ca.tanh(w / self.w_reg)
+        eq.add(self.flange.tau + drag)
+        eq.energy(dissipated=drag * w)
+
+

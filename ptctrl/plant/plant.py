@@ -1,0 +1,215 @@
+"""The frozen Plant: named DAEs per mode combination, parameters and mode bookkeeping."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ptctrl.errors import ModeError, ParameterError
+from ptctrl.plant.assembly import Topology, assemble
+from ptctrl.plant.component import Component, Mode, Parameter
+from ptctrl.plant.dae import ModeDae
+
+__all__ = ["ParameterInfo", "Plant"]
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    """A parameter of an assembled plant: its path and its declaration."""
+
+    path: str
+    component: str
+    declaration: Parameter
+
+    @property
+    def unit(self) -> str:
+        return self.declaration.unit
+
+    @property
+    def default(self) -> float | None:
+        return self.declaration.default
+
+
+class Plant:
+    """An assembled plant. Create it with :class:`~ptctrl.plant.builder.PlantBuilder`.
+
+    The plant is symbolic: parameters are CasADi symbols (``p``), so one compiled
+    function serves every parameter value. :meth:`dae` returns the DAE of a mode
+    combination, assembled on first use and cached.
+    """
+
+    def __init__(self, topology: Topology) -> None:
+        self._topology = topology
+        self._dae_cache: dict[tuple[tuple[str, str], ...], ModeDae] = {}
+        self.components: dict[str, Component] = {c.name: c for c in topology.components}
+        self.parameters: tuple[ParameterInfo, ...] = tuple(
+            ParameterInfo(f"{c.name}.{k}", c.name, decl)
+            for c in topology.components
+            for k, decl in c.parameter_declarations().items()
+        )
+        self.input_names: tuple[str, ...] = tuple(p.path for p in topology.inputs)
+        self.input_units: dict[str, str] = {p.path: p.unit for p in topology.inputs}  # type: ignore[attr-defined]
+        self.state_names: tuple[str, ...] = tuple(n for n, _, _ in topology.full_states())
+        self.state_start: np.ndarray = np.array([s for _, _, s in topology.full_states()])
+        self.mode_variables: dict[str, Mode] = {
+            f"{c.name}.{m.name}": m
+            for c in topology.components
+            for m in c.mode_declarations().values()
+        }
+        self._kinetic_hessian: ca.Function | None = None
+
+    # -- modes -----------------------------------------------------------------------
+    def default_modes(self) -> dict[str, str]:
+        """Initial value of every mode variable."""
+        return {k: m.initial for k, m in self.mode_variables.items()}
+
+    def complete_modes(self, modes: Mapping[str, str] | None = None) -> dict[str, str]:
+        """``modes`` filled up with defaults, validated."""
+        out = self.default_modes()
+        for key, value in (modes or {}).items():
+            if key not in self.mode_variables:
+                raise ModeError(
+                    f"unknown mode variable '{key}'; known: {sorted(self.mode_variables)}"
+                )
+            if value not in self.mode_variables[key].values:
+                raise ModeError(
+                    f"{key}: unknown mode '{value}' "
+                    f"(one of {list(self.mode_variables[key].values)})"
+                )
+            out[key] = value
+        return out
+
+    def mode_combinations(self) -> list[dict[str, str]]:
+        """Every combination of mode values (can be many; assemble lazily)."""
+        keys = list(self.mode_variables)
+        values = [self.mode_variables[k].values for k in keys]
+        return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values)]
+
+    def dae(self, modes: Mapping[str, str] | None = None) -> ModeDae:
+        """The :class:`ModeDae` of a mode combination (defaults for unnamed variables)."""
+        full = self.complete_modes(modes)
+        key = tuple(sorted(full.items()))
+        if key not in self._dae_cache:
+            self._dae_cache[key] = assemble(self._topology, full)
+        return self._dae_cache[key]
+
+    # -- parameters ----------------------------------------------------------------------
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return tuple(p.path for p in self.parameters)
+
+    def parameter_vector(
+        self, values: Mapping[str, float] | None = None, *, source: str = "overrides"
+    ) -> np.ndarray:
+        """Numeric parameter vector in :attr:`parameter_names` order.
+
+        Parameters
+        ----------
+        values
+            Values by path (``"J1.J"``), e.g. a :class:`~ptctrl.plant.parameters.ParameterSet`.
+            Unnamed parameters take their declared defaults.
+        source
+            Where the values came from, for error messages (a file name).
+
+        Raises
+        ------
+        ParameterError
+            Unknown path, missing required value, non-finite or out-of-bounds value.
+        """
+        values = dict(values or {})
+        origin = getattr(values, "origin", None)
+        known = {p.path: p for p in self.parameters}
+        for key in values:
+            if key not in known:
+                raise ParameterError(
+                    f"{source}: unknown parameter '{key}' for this plant"
+                    + _suggest(key, known)
+                )
+        out = np.empty(len(self.parameters))
+        for i, info in enumerate(self.parameters):
+            if info.path in values:
+                value = float(values[info.path])
+                where = (origin or {}).get(info.path, source) if origin else source
+            elif info.default is not None:
+                value, where = float(info.default), "default"
+            else:
+                raise ParameterError(
+                    f"{source}: missing parameter '{info.path}' [{info.unit}] "
+                    f"({info.declaration.doc or 'no default'})"
+                )
+            reason = info.declaration.check(value)
+            if reason:
+                raise ParameterError(f"{where}: parameter '{info.path}': {reason}")
+            out[i] = value
+        return out
+
+    # -- state mapping ---------------------------------------------------------------------
+    def kinetic_metric(self, p: np.ndarray) -> np.ndarray:
+        """Hessian of the declared kinetic energy in the full state vector."""
+        if self._kinetic_hessian is None:
+            xs = [sym for _, sym, _ in self._topology.full_states()]
+            x = ca.vertcat(*xs) if xs else ca.SX(0, 1)
+            kinetic = [ca.SX(0.0)]
+            for comp in self._topology.components:
+                modes = {
+                    k.split(".", 1)[1]: v
+                    for k, v in self.default_modes().items()
+                    if k.split(".", 1)[0] == comp.name
+                }
+                kinetic.extend(comp.collect(modes).kinetic)
+            psyms = ca.vertcat(*[s for _, s in self._topology.parameter_symbols()])
+            energy = ca.sum1(ca.vertcat(*kinetic))
+            self._kinetic_hessian = ca.Function(
+                "kinetic_metric", [x, psyms], [ca.hessian(energy, x)[0]]
+            )
+        return np.array(self._kinetic_hessian(np.zeros(len(self.state_names)), p))
+
+    def project_state(self, x_full: np.ndarray, dae: ModeDae, p: np.ndarray) -> np.ndarray:
+        """Mode state closest to ``x_full`` in the kinetic-energy metric.
+
+        For a newly locked clutch this conserves the generalized momentum of the new
+        mode (a plastic impact); states carrying no kinetic energy keep their values
+        exactly. For a consistent ``x_full`` the result reproduces it.
+        """
+        T = dae.expand_matrix(p)
+        W = self.kinetic_metric(p)
+        massless = np.where(np.abs(np.diag(W)) <= 0.0)[0]
+        n = T.shape[1]
+        # minimise ½(Tx - xf)ᵀW(Tx - xf) s.t. (Tx - xf)_i = 0 for massless rows
+        E = T[massless, :]
+        kkt = np.block([[T.T @ W @ T, E.T], [E, np.zeros((len(massless), len(massless)))]])
+        rhs = np.concatenate([T.T @ W @ x_full, x_full[massless]])
+        sol, *_ = np.linalg.lstsq(kkt, rhs, rcond=None)
+        return sol[:n]
+
+    def state_dict(self, x_full: np.ndarray) -> dict[str, float]:
+        """Full state vector as a name -> value dict."""
+        return dict(zip(self.state_names, map(float, x_full), strict=True))
+
+    def full_state(self, values: Mapping[str, float] | None = None) -> np.ndarray:
+        """Full state vector from declared starts, overridden by ``values`` (by path)."""
+        x = self.state_start.astype(float).copy()
+        for key, value in (values or {}).items():
+            if key not in self.state_names:
+                raise ParameterError(
+                    f"unknown state '{key}'; known: {', '.join(self.state_names)}"
+                )
+            x[self.state_names.index(key)] = float(value)
+        return x
+
+    def __repr__(self) -> str:
+        return (
+            f"Plant({len(self.components)} components, {len(self.state_names)} states, "
+            f"{len(self.input_names)} inputs, {len(self.mode_variables)} mode variables)"
+        )
+
+
+def _suggest(key: str, known: Mapping[str, object]) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(key, list(known), n=3)
+    return f" (did you mean {', '.join(close)}?)" if close else ""

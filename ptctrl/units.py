@@ -1,0 +1,77 @@
+"""Units: SI inside, conversions at the edges.
+
+Parameter files may state a value in a unit other than the declared SI unit; this
+module converts the few units powertrain engineers actually write. It is a table, not
+a units algebra: a unit it does not know is an error, never a guess.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["UNIT_FACTORS", "convert_to_si", "rad_s_to_rpm", "rpm_to_rad_s"]
+
+# unit -> (SI unit it converts to, factor): value_si = factor * value
+UNIT_FACTORS: dict[str, tuple[str, float]] = {
+    "deg": ("rad", math.pi / 180.0),
+    "rpm": ("rad/s", math.pi / 30.0),
+    "mm": ("m", 1e-3),
+    "cm": ("m", 1e-2),
+    "cm^2": ("m^2", 1e-4),
+    "mm^2": ("m^2", 1e-6),
+    "g": ("kg", 1e-3),
+    "bar": ("Pa", 1e5),
+    "kPa": ("Pa", 1e3),
+    "km/h": ("m/s", 1.0 / 3.6),
+    "L": ("m^3", 1e-3),
+    "cc": ("m^3", 1e-6),
+    "%": ("1", 1e-2),
+    "ms": ("s", 1e-3),
+    "kW": ("W", 1e3),
+    "MJ/kg": ("J/kg", 1e6),
+    "degC": ("K", 1.0),  # offset handled in convert_to_si
+}
+
+
+def convert_to_si(value: float, unit: str, si_unit: str) -> float:
+    """Convert ``value`` given in ``unit`` to the declared ``si_unit``.
+
+    Parameters
+    ----------
+    value
+        Number as written in the file.
+    unit
+        Unit as written in the file (e.g. ``"deg"``).
+    si_unit
+        Unit the parameter is declared in (e.g. ``"rad"``).
+
+    Returns
+    -------
+    float
+        The value in ``si_unit``.
+
+    Raises
+    ------
+    ValueError
+        If ``unit`` is unknown or does not convert to ``si_unit``.
+    """
+    if unit == si_unit:
+        return float(value)
+    if unit not in UNIT_FACTORS:
+        raise ValueError(f"unknown unit '{unit}' (declared unit is '{si_unit}')")
+    target, factor = UNIT_FACTORS[unit]
+    if target != si_unit:
+        raise ValueError(f"unit '{unit}' converts to '{target}', not to the declared '{si_unit}'")
+    if unit == "degC":
+        return float(value) + 273.15
+    return factor * float(value)
+
+
+def rpm_to_rad_s(speed_rpm: float) -> float:
+    """Convert a rotational speed from rpm to rad/s."""
+    return speed_rpm * math.pi / 30.0
+
+
+def rad_s_to_rpm(speed_rad_s: float) -> float:
+    """Convert a rotational speed from rad/s to rpm."""
+    return speed_rad_s * 30.0 / math.pi
