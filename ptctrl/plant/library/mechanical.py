@@ -84,7 +84,8 @@ class IdealGear(Component):
 class SpringDamper(Component):
     """Torsional spring and damper in parallel; relative angle ``phi_rel`` is a state.
 
-    ``τ = c · φ_rel + d · (w_b − w_a)`` acts on ``flange_b`` and ``−τ`` on ``flange_a``,
+    The shaft torque ``τ = c · φ_rel + d · (w_b − w_a)`` enters the shaft at ``flange_b``
+    (``flange_b.tau = τ``, so it pulls the body there back) and ``flange_a.tau = −τ``,
     with ``φ̇_rel = w_b − w_a``. Relative (not absolute) angles keep the state bounded in
     vehicle runs (Modelica's ``PartialCompliantWithRelativeStates``).
     """
@@ -98,14 +99,14 @@ class SpringDamper(Component):
         self.flange_b = self.add_flange("flange_b")
         self.phi_rel = self.add_state("phi_rel", "rad", start=phi_start,
                                       doc="angle of flange_b relative to flange_a")
-        self.tau = self.add_algebraic("tau", "N*m", doc="shaft torque (on flange_b, negated)")
+        self.tau = self.add_algebraic("tau", "N*m", doc="shaft torque, = flange_b.tau")
 
     def equations(self, eq: Equations) -> None:
         a, b = self.flange_a, self.flange_b
         w_rel = b.w - a.w
         eq.add(eq.der(self.phi_rel.sym) - w_rel)
         eq.add(self.tau.sym - (self.c * self.phi_rel.sym + self.d * w_rel))
-        eq.add(b.tau + self.tau.sym, a.tau - self.tau.sym)
+        eq.add(b.tau - self.tau.sym, a.tau + self.tau.sym)
         eq.energy(potential=0.5 * self.c * self.phi_rel.sym**2, dissipated=self.d * w_rel**2)
 
 

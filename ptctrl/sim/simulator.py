@@ -1,0 +1,356 @@
+"""Hybrid simulation of an assembled plant: CasADi integrators between events.
+
+Between events the mode's DAE is integrated by CVODES (ODE) or IDAS (index-1 DAE) over
+a time-scaled interval, so one compiled integrator serves every step length. Guards
+(``>= 0`` while a mode lasts) are checked after each step; a crossing is located by
+Illinois root finding on the step length, the mode switches there, and the state is
+carried into the new mode by the momentum-conserving projection of
+:meth:`~ptctrl.plant.plant.Plant.project_state`. After every switch the new mode is
+checked at once (event iteration) until a consistent mode combination is found.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ptctrl.errors import SimulationError
+from ptctrl.plant.dae import ModeDae
+from ptctrl.plant.plant import Plant
+
+__all__ = ["Event", "SolverOptions", "Simulator"]
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Integration and event settings.
+
+    Parameters
+    ----------
+    rtol, atol
+        Relative and absolute integration tolerances (on SI states).
+    guard_tol
+        A guard within ``guard_tol`` of zero counts as on its boundary; its rate then
+        decides whether the mode holds.
+    event_time_tol
+        Width [s] to which an event time is bracketed.
+    max_event_iterations
+        Mode switches allowed at one instant before the simulation reports chattering.
+    max_num_steps
+        Internal integrator steps allowed per call.
+    """
+
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    guard_tol: float = 1e-8
+    event_time_tol: float = 1e-10
+    max_event_iterations: int = 20
+    max_num_steps: int = 100_000
+
+
+@dataclass(frozen=True)
+class Event:
+    """A mode switch: at time ``t`` the mode variable ``path`` went ``before -> after``."""
+
+    t: float
+    path: str
+    before: str
+    after: str
+    cause: str
+
+
+@dataclass
+class _ModeTools:
+    dae: ModeDae
+    integrator: ca.Function
+    guards: ca.Function
+    guard_rate: ca.Function
+    signals: ca.Function
+    energy: ca.Function
+    z_solver: ca.Function | None
+    cache: dict[str, object] = field(default_factory=dict)
+
+
+class Simulator:
+    """Step a plant through time with modes and events.
+
+    Parameters
+    ----------
+    plant
+        The assembled plant.
+    params
+        Parameter values by path (defaults for the rest), e.g. a ParameterSet.
+    options
+        :class:`SolverOptions`.
+    """
+
+    def __init__(
+        self,
+        plant: Plant,
+        params: Mapping[str, float] | None = None,
+        options: SolverOptions | None = None,
+    ) -> None:
+        self.plant = plant
+        self.p = plant.parameter_vector(params)
+        self.options = options or SolverOptions()
+        self._tools: dict[tuple[tuple[str, str], ...], _ModeTools] = {}
+        self.t = 0.0
+        self.modes: dict[str, str] = plant.default_modes()
+        self.x = np.zeros(0)
+        self.z = np.zeros(0)
+        self.u = np.zeros(len(plant.input_names))
+        self.events: list[Event] = []
+
+    # -- per-mode compiled functions ---------------------------------------------------
+    def tools(self, modes: Mapping[str, str] | None = None) -> _ModeTools:
+        key = tuple(sorted((modes or self.modes).items()))
+        if key not in self._tools:
+            self._tools[key] = self._make_tools(self.plant.dae(dict(key)))
+        return self._tools[key]
+
+    def _make_tools(self, dae: ModeDae) -> _ModeTools:
+        h = ca.SX.sym("h")
+        pv = ca.vertcat(dae.u, dae.p, h)
+        scaled = {"x": dae.x, "z": dae.z, "p": pv, "ode": h * dae.ode_expr, "alg": dae.alg_expr}
+        opts = {
+            "abstol": self.options.atol,
+            "reltol": self.options.rtol,
+            "max_num_steps": self.options.max_num_steps,
+        }
+        solver = "cvodes" if dae.is_ode else "idas"
+        if dae.x.numel() == 0:
+            # nothing to integrate (all motion grounded, no other states)
+            integrator = None
+        else:
+            integrator = ca.integrator(f"sim_{len(self._tools)}", solver, scaled, 0.0, 1.0, opts)
+        args = [dae.x, dae.z, dae.u, dae.p]
+        names = ["x", "z", "u", "p"]
+        g = dae.guard_expr
+        xdot = dae.ode_expr
+        rate = ca.mtimes(ca.jacobian(g, dae.x), xdot) if g.numel() else ca.SX(0, 1)
+        if dae.z.numel() and g.numel():
+            gz, gx = ca.jacobian(dae.alg_expr, dae.z), ca.jacobian(dae.alg_expr, dae.x)
+            zdot = -ca.solve(gz, ca.mtimes(gx, xdot))
+            rate = rate + ca.mtimes(ca.jacobian(g, dae.z), zdot)
+        z_solver = None
+        if dae.z.numel():
+            res = ca.Function("alg_res", [dae.z, ca.vertcat(dae.x, dae.u, dae.p)], [dae.alg_expr])
+            z_solver = ca.rootfinder("z_solve", "newton", res, {"error_on_fail": False})
+        return _ModeTools(
+            dae=dae,
+            integrator=integrator,  # type: ignore[arg-type]
+            guards=ca.Function("guards", args, [g], names, ["g"]),
+            guard_rate=ca.Function("guard_rate", args, [rate], names, ["rate"]),
+            signals=dae.signals,
+            energy=dae.energy,
+            z_solver=z_solver,
+        )
+
+    # -- state handling --------------------------------------------------------------------
+    def _solve_z(self, tools: _ModeTools, x: np.ndarray, z_guess: np.ndarray) -> np.ndarray:
+        if tools.z_solver is None:
+            return np.zeros(0)
+        guess = z_guess if z_guess.shape == (tools.dae.z.numel(),) else np.zeros(tools.dae.z.numel())
+        z = np.array(tools.z_solver(guess, np.concatenate([x, self.u, self.p]))).ravel()
+        res = np.array(
+            ca.Function("r", [tools.dae.z, tools.dae.x, tools.dae.u, tools.dae.p],
+                        [tools.dae.alg_expr])(z, x, self.u, self.p)
+        ).ravel()
+        if not np.all(np.isfinite(z)) or np.max(np.abs(res), initial=0.0) > 1e-6:
+            raise SimulationError(
+                f"no consistent algebraic solution at t = {self.t:.9g} s in mode "
+                f"{self.modes}: residual {np.max(np.abs(res)):.3g}; state {self.state_dict()}"
+            )
+        return z
+
+    def full_state(self) -> np.ndarray:
+        """Current state as the mode-independent full vector."""
+        tools = self.tools()
+        return np.array(tools.dae.expand(self.x, self.p)).ravel()
+
+    def state_dict(self) -> dict[str, float]:
+        """Current full state by name (for messages and users)."""
+        if self.x.size == 0 and not self.plant.state_names:
+            return {}
+        try:
+            return self.plant.state_dict(self.full_state())
+        except Exception:  # the state itself may be what is broken
+            return {"x": list(map(float, self.x))}  # type: ignore[dict-item]
+
+    def reset(
+        self,
+        t0: float = 0.0,
+        x0: Mapping[str, float] | None = None,
+        modes: Mapping[str, str] | None = None,
+        u: np.ndarray | None = None,
+    ) -> None:
+        """Set time, initial state (full-state names) and initial modes, then make the
+        mode combination consistent with the state."""
+        self.t = float(t0)
+        self.modes = self.plant.complete_modes(modes)
+        self.u = np.zeros(len(self.plant.input_names)) if u is None else np.asarray(u, float)
+        self.events = []
+        x_full = self.plant.full_state(x0)
+        self._enter(x_full, cause="initial")
+
+    def set_inputs(self, u: np.ndarray) -> None:
+        """Change the (held) inputs at the current time and re-check the modes."""
+        u = np.asarray(u, dtype=float)
+        if u.shape != self.u.shape or not np.all(np.isfinite(u)):
+            raise SimulationError(f"bad input vector {u!r} at t = {self.t:.9g} s")
+        changed = not np.array_equal(u, self.u)
+        self.u = u
+        if changed:
+            self._enter(self.full_state(), cause="input change")
+
+    def command_modes(self, modes: Mapping[str, str], cause: str = "command") -> None:
+        """Set commanded mode variables (e.g. a gear) at the current time."""
+        new = self.plant.complete_modes({**self.modes, **modes})
+        x_full = self.full_state()
+        for key, value in new.items():
+            if value != self.modes[key]:
+                self.events.append(Event(self.t, key, self.modes[key], value, cause))
+        self.modes = new
+        self._enter(x_full, cause=cause)
+
+    def _enter(self, x_full: np.ndarray, cause: str) -> None:
+        """Project ``x_full`` into the current modes and iterate until consistent."""
+        visited: list[dict[str, str]] = []
+        z_guess = self.z
+        for _ in range(self.options.max_event_iterations):
+            tools = self.tools()
+            self.x = self.plant.project_state(x_full, tools.dae, self.p)
+            self.z = self._solve_z(tools, self.x, z_guess)
+            x_full = np.array(tools.dae.expand(self.x, self.p)).ravel()
+            switches = self._violated(tools)
+            if not switches:
+                return
+            visited.append(dict(self.modes))
+            for key, target in switches.items():
+                self.events.append(Event(self.t, key, self.modes[key], target, cause))
+                self.modes[key] = target
+            if self.modes in visited:
+                raise SimulationError(
+                    f"mode chattering at t = {self.t:.9g} s: no consistent combination among "
+                    f"{visited + [dict(self.modes)]}; state {self.plant.state_dict(x_full)}"
+                )
+        raise SimulationError(
+            f"more than {self.options.max_event_iterations} mode switches at t = {self.t:.9g} s"
+        )
+
+    def _violated(self, tools: _ModeTools) -> dict[str, str]:
+        info = tools.dae.guard_info
+        if not info:
+            return {}
+        args = (self.x, self.z, self.u, self.p)
+        g = np.array(tools.guards(*args)).ravel()
+        rate = np.array(tools.guard_rate(*args)).ravel()
+        tol = self.options.guard_tol
+        out: dict[str, str] = {}
+        for i, (comp, mode, target) in enumerate(info):
+            if g[i] < -tol or (abs(g[i]) <= tol and rate[i] < -tol):
+                out.setdefault(f"{comp}.{mode}", target)
+        return out
+
+    # -- time stepping ---------------------------------------------------------------------
+    def _integrate(self, tools: _ModeTools, h: float) -> tuple[np.ndarray, np.ndarray]:
+        if tools.integrator is None or h <= 0.0:
+            return self.x.copy(), self.z.copy()
+        try:
+            out = tools.integrator(
+                x0=self.x, z0=self.z, p=np.concatenate([self.u, self.p, [h]])
+            )
+        except RuntimeError as exc:
+            raise SimulationError(
+                f"integration failed between t = {self.t:.9g} s and {self.t + h:.9g} s in mode "
+                f"{self.modes}; state at start {self.state_dict()}: "
+                f"{str(exc).splitlines()[-1] if str(exc) else exc!r}"
+            ) from None
+        x1 = np.array(out["xf"]).ravel()
+        z1 = np.array(out["zf"]).ravel()
+        if not np.all(np.isfinite(x1)):
+            raise SimulationError(
+                f"state became non-finite after t = {self.t:.9g} s in mode {self.modes}; "
+                f"state at start {self.state_dict()}"
+            )
+        return x1, z1
+
+    def advance(self, t_end: float) -> None:
+        """Integrate to ``t_end`` with the current inputs, handling every event on the way."""
+        opts = self.options
+        n_events = 0
+        while self.t < t_end - 1e-15 * max(1.0, abs(t_end)):
+            tools = self.tools()
+            H = t_end - self.t
+            x1, z1 = self._integrate(tools, H)
+            crossing = self._crossings(tools, x1, z1)
+            if not crossing:
+                self.t, self.x, self.z = t_end, x1, z1
+                return
+            h_star = min(self._locate(tools, i, H) for i in crossing)
+            x_s, z_s = self._integrate(tools, h_star)
+            self.t, self.x, self.z = self.t + h_star, x_s, z_s
+            self._enter(self.full_state(), cause="guard")
+            n_events += 1
+            if n_events > 1000:
+                raise SimulationError(
+                    f"more than 1000 events before t = {t_end:.9g} s (Zeno behaviour?) "
+                    f"at t = {self.t:.9g} s in mode {self.modes}"
+                )
+
+    def _crossings(self, tools: _ModeTools, x1: np.ndarray, z1: np.ndarray) -> list[int]:
+        if not tools.dae.guard_info:
+            return []
+        g1 = np.array(tools.guards(x1, z1, self.u, self.p)).ravel()
+        return [i for i in range(len(g1)) if g1[i] < -self.options.guard_tol]
+
+    def _locate(self, tools: _ModeTools, i: int, H: float) -> float:
+        """Smallest step after which guard ``i`` is below ``-guard_tol`` (Illinois).
+
+        Returning the upper end of the bracket guarantees that the guard is violated
+        where the mode switches, so the event iteration always acts on it.
+        """
+        tol = self.options.guard_tol
+
+        def guard_after(h: float) -> float:
+            x, z = self._integrate(tools, h)
+            return float(np.array(tools.guards(x, z, self.u, self.p)).ravel()[i]) + tol
+
+        lo, hi = 0.0, H
+        g_lo = float(np.array(tools.guards(self.x, self.z, self.u, self.p)).ravel()[i]) + tol
+        g_hi = guard_after(H)
+        if g_lo <= 0.0:
+            return 0.0
+        side = 0
+        for _ in range(200):
+            if hi - lo <= self.options.event_time_tol:
+                break
+            mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+            if not lo < mid < hi:
+                mid = 0.5 * (lo + hi)
+            g_mid = guard_after(mid)
+            if g_mid < 0.0:
+                hi, g_hi = mid, g_mid
+                if side == -1:
+                    g_lo *= 0.5
+                side = -1
+            else:
+                lo, g_lo = mid, g_mid
+                if side == 1:
+                    g_hi *= 0.5
+                side = 1
+        return hi
+
+    # -- observation ---------------------------------------------------------------------------
+    def signals(self) -> np.ndarray:
+        """Every named signal at the current time."""
+        tools = self.tools()
+        return np.array(tools.signals(self.x, self.z, self.u, self.p)).ravel()
+
+    def energy(self) -> np.ndarray:
+        """[kinetic J, potential J, dissipated W, supplied W] at the current time."""
+        tools = self.tools()
+        return np.array(tools.energy(self.x, self.z, self.u, self.p)).ravel()
