@@ -1,0 +1,82 @@
+"""Entry point of the ``ptctrl`` command: the top-level parser and error handling.
+
+To add a command, write a module ``ptctrl/cli/<command>.py`` with a function
+``register(subparsers)`` that calls ``subparsers.add_parser(...)`` and sets
+``func=<function (args) -> int>`` with ``set_defaults``, then add the module to
+:data:`COMMANDS`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import ptctrl
+from ptctrl.cli import params
+from ptctrl.errors import PtctrlError
+
+__all__ = ["COMMANDS", "build_parser", "main"]
+
+#: Command modules, each exposing ``register(subparsers)``.
+COMMANDS = (params,)
+
+EPILOG = """\
+exit codes:
+  0  success
+  1  error in the model, the data or a solver (one line 'ptctrl: error: ...' on stderr)
+  2  usage error (bad command line)
+
+run 'ptctrl <command> --help' for a command's options and an example.
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every command of :data:`COMMANDS` registered."""
+    parser = argparse.ArgumentParser(
+        prog="ptctrl",
+        description="Symbolic acausal powertrain plants, linearization and MPC.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"ptctrl {ptctrl.__version__}")
+    subparsers = parser.add_subparsers(title="commands", metavar="COMMAND", required=True)
+    for module in COMMANDS:
+        module.register(subparsers)
+    return parser
+
+
+def _one_line(message: str) -> str:
+    return "; ".join(line.strip() for line in message.splitlines() if line.strip())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``ptctrl`` with ``argv`` (default ``sys.argv[1:]``); return the exit code.
+
+    Returns
+    -------
+    int
+        0 on success, 1 for a :class:`~ptctrl.errors.PtctrlError` or an unreadable
+        file (reported as one line on stderr, never a traceback), 2 for a usage error.
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) and usage errors (2)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    try:
+        return int(args.func(args))
+    except PtctrlError as exc:
+        message = str(exc)
+    except OSError as exc:  # FileNotFoundError, PermissionError, IsADirectoryError, ...
+        where = f"{exc.filename}: " if exc.filename else ""
+        message = f"{where}{exc.strerror or exc}"
+    except KeyboardInterrupt:
+        print("ptctrl: interrupted", file=sys.stderr)
+        return 130
+    print(f"ptctrl: error: {_one_line(message)}", file=sys.stderr)
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
