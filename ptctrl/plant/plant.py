@@ -120,20 +120,20 @@ class Plant:
         ParameterError
             Unknown path, missing required value, non-finite or out-of-bounds value.
         """
+        origin = dict(getattr(values, "origin", None) or {})
         values = dict(values or {})
-        origin = getattr(values, "origin", None)
         known = {p.path: p for p in self.parameters}
         for key in values:
             if key not in known:
                 raise ParameterError(
-                    f"{source}: unknown parameter '{key}' for this plant"
+                    f"{origin.get(key, source)}: unknown parameter '{key}' for this plant"
                     + _suggest(key, known)
                 )
         out = np.empty(len(self.parameters))
         for i, info in enumerate(self.parameters):
             if info.path in values:
                 value = float(values[info.path])
-                where = (origin or {}).get(info.path, source) if origin else source
+                where = origin.get(info.path, source)
             elif info.default is not None:
                 value, where = float(info.default), "default"
             else:

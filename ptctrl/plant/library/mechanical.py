@@ -129,7 +129,7 @@ class BearingFriction(Component):
     def equations(self, eq: Equations) -> None:
         w = self.flange.w
         drag = self.d * w + self.tau_coulomb * ca.tanh(w / self.w_reg)
-        eq.add(self.flange.tau + drag)
+        eq.add(self.flange.tau - drag)
         eq.energy(dissipated=drag * w)
 
 

@@ -117,3 +117,16 @@ def test_builder_is_single_use():
     b.build()
     with pytest.raises(AssemblyError, match="already built"):
         b.add(Inertia("K"))
+
+
+def test_bearing_friction_brakes_the_shaft():
+    from ptctrl.plant.library import BearingFriction
+
+    b = PlantBuilder()
+    j, bearing = b.add(Inertia("J")), b.add(BearingFriction("bearing"))
+    b.connect(j.flange_a, bearing.flange)
+    plant = b.build()
+    p = plant.parameter_vector({"J.J": 2.0, "bearing.d": 0.5, "bearing.tau_coulomb": 1.0})
+    w = 3.0
+    expected = -(0.5 * w + 1.0 * np.tanh(w / 0.1)) / 2.0
+    assert float(plant.dae().f([w], [], [], p)) == pytest.approx(expected, rel=1e-14)

@@ -248,14 +248,6 @@ def test_plant_rejects_unknown_parameter_naming_the_source(tmp_path):
     assert_names(exc, str(path), "did you mean J1.J?")
 
 
-PLANT_DROPS_ORIGIN = pytest.mark.xfail(
-    reason="Plant.parameter_vector calls dict(values) before reading values.origin, and its "
-    "unknown-parameter message uses only `source`, so the file recorded in a ParameterSet "
-    "never reaches its error messages (ptctrl/plant/plant.py)",
-)
-
-
-@PLANT_DROPS_ORIGIN
 def test_plant_unknown_parameter_names_the_file_from_the_set(tmp_path):
     path = write(tmp_path, "[J2]\nK = 1.0\n")
     with pytest.raises(ParameterError, match=r"unknown parameter 'J2.K'") as exc:
@@ -263,7 +255,6 @@ def test_plant_unknown_parameter_names_the_file_from_the_set(tmp_path):
     assert_names(exc, str(path))
 
 
-@PLANT_DROPS_ORIGIN
 def test_plant_bounds_error_names_the_file_and_table_from_the_set(tmp_path):
     path = write(tmp_path, "[J1]\nJ = -1.0\n")  # no class: only the plant can tell
     with pytest.raises(ParameterError, match="must be > 0") as exc:
