@@ -56,12 +56,13 @@ def run(quick: bool):
     p = plant.parameter_vector(params)
     x = ca.SX.sym("x", dae.x.numel())
     ode = ca.Function("ode", [x], [dae.f(x, [], 10.0, p)])(x)
-    integ = ca.integrator("base", "cvodes", {"x": x, "ode": ode}, 0.0, 1e-2,
-                          {"abstol": 1e-10, "reltol": 1e-8})
+    integ = ca.integrator(
+        "base", "cvodes", {"x": x, "ode": ode}, 0.0, 1e-2, {"abstol": 1e-10, "reltol": 1e-8}
+    )
 
     def baseline():
         xk = np.zeros(dae.x.numel())
-        for _ in range(int(round(t_final / 1e-2))):
+        for _ in range(round(t_final / 1e-2)):
             xk = np.array(integ(x0=xk)["xf"]).ravel()
 
     t_base = best_of(baseline, repeat=2)

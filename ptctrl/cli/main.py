@@ -13,13 +13,13 @@ import sys
 from collections.abc import Sequence
 
 import ptctrl
-from ptctrl.cli import params
+from ptctrl.cli import demo, params
 from ptctrl.errors import PtctrlError
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Command modules, each exposing ``register(subparsers)``.
-COMMANDS = (params,)
+COMMANDS = (demo, params)
 
 EPILOG = """\
 exit codes:

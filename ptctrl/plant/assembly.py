@@ -72,11 +72,10 @@ def assemble(topology: Topology, modes: dict[str, str]) -> ModeDae:
     eqs, links, guards, energy = _collect(topology, modes)
     speeds, motion_states = _speed_variables(topology)
     groups = group_speeds(speeds, links)
-    subs_from, subs_to, x_syms, x_names, z_speed, expand = _reduce(
-        topology, groups, motion_states
+    subs_from, subs_to, x_syms, x_names, z_speed, expand = _reduce(topology, groups, motion_states)
+    return _eliminate(
+        topology, modes, eqs, guards, energy, subs_from, subs_to, x_syms, x_names, z_speed, expand
     )
-    return _eliminate(topology, modes, eqs, guards, energy, subs_from, subs_to, x_syms,
-                      x_names, z_speed, expand)
 
 
 # -- 1. collect ------------------------------------------------------------------------
@@ -84,8 +83,12 @@ def _collect(topology: Topology, modes: dict[str, str]):  # type: ignore[no-unty
     eqs: list[_Equation] = []
     links: list[RigidLink] = []
     guards: list[Guard] = []
-    energy: dict[str, list[ca.SX]] = {"kinetic": [], "potential": [], "dissipated": [],
-                                      "supplied": []}
+    energy: dict[str, list[ca.SX]] = {
+        "kinetic": [],
+        "potential": [],
+        "dissipated": [],
+        "supplied": [],
+    }
     for comp in topology.components:
         own = {k.split(".", 1)[1]: v for k, v in modes.items() if k.split(".", 1)[0] == comp.name}
         eq = comp.collect(own)
@@ -132,9 +135,7 @@ def _speed_variables(topology: Topology) -> tuple[list[ca.SX], set[str]]:
 # -- 2. kinematic reduction ---------------------------------------------------------------
 def _reduce(topology: Topology, groups: list[KinematicGroup], motion_states: set[str]):  # type: ignore[no-untyped-def]
     """Substitutions speed -> coefficient * representative, der(state) likewise."""
-    der_of = {
-        v.sym.name(): c._der_symbol(v) for c in topology.components for v in c.states()
-    }
+    der_of = {v.sym.name(): c._der_symbol(v) for c in topology.components for v in c.states()}
     subs_from: list[ca.SX] = []
     subs_to: list[ca.SX] = []
     z_speed: list[tuple[str, ca.SX]] = []
@@ -213,8 +214,19 @@ def _all_variable_symbols(topology: Topology) -> ca.SX:
 
 
 # -- 3./4. structure and elimination -------------------------------------------------------
-def _eliminate(topology, modes, eqs, guards, energy, subs_from, subs_to, x_syms, x_names,  # type: ignore[no-untyped-def]
-               z_speed, expand):
+def _eliminate(
+    topology,
+    modes,
+    eqs,
+    guards,
+    energy,
+    subs_from,
+    subs_to,
+    x_syms,
+    x_names,  # type: ignore[no-untyped-def]
+    z_speed,
+    expand,
+):
     sub_from = ca.vertcat(*subs_from) if subs_from else ca.SX(0, 1)
     sub_to = ca.vertcat(*subs_to) if subs_to else ca.SX(0, 1)
 
@@ -300,10 +312,12 @@ def _eliminate(topology, modes, eqs, guards, energy, subs_from, subs_to, x_syms,
                 output_names.append(port.path)
     y = resolve(outputs)
     guard_expr = resolve([g.expr for g in guards])
-    energy_expr = resolve([
-        ca.sum1(ca.vertcat(*energy[k])) if energy[k] else ca.SX(0.0)
-        for k in ("kinetic", "potential", "dissipated", "supplied")
-    ])
+    energy_expr = resolve(
+        [
+            ca.sum1(ca.vertcat(*energy[k])) if energy[k] else ca.SX(0.0)
+            for k in ("kinetic", "potential", "dissipated", "supplied")
+        ]
+    )
 
     u_syms = [p.sym for p in topology.inputs]
     p_list = topology.parameter_symbols()
@@ -321,7 +335,10 @@ def _eliminate(topology, modes, eqs, guards, energy, subs_from, subs_to, x_syms,
         y_names=tuple(output_names),
         signal_names=tuple(signal_names),
         guard_info=tuple((g.owner, g.mode, g.target) for g in guards),
-        x=x, z=z, u=u, p=p,
+        x=x,
+        z=z,
+        u=u,
+        p=p,
         ode_expr=ode,
         alg_expr=alg_expr,
         output_expr=y,
@@ -409,8 +426,10 @@ def _gauss_solve(a: ca.SX, b: ca.SX) -> ca.SX:
         if not candidates:
             raise AssemblyError("singular linear block during elimination")
         # prefer the sparsest pivot row, then a constant pivot
-        piv = min(candidates, key=lambda i: (sum(not e.is_zero() for e in rows[i]),
-                                             not rows[i][k].is_constant()))
+        piv = min(
+            candidates,
+            key=lambda i: (sum(not e.is_zero() for e in rows[i]), not rows[i][k].is_constant()),
+        )
         remaining.remove(piv)
         order.append(piv)
         for i in remaining:

@@ -195,9 +195,7 @@ class Plant:
         x = self.state_start.astype(float).copy()
         for key, value in (values or {}).items():
             if key not in self.state_names:
-                raise ParameterError(
-                    f"unknown state '{key}'; known: {', '.join(self.state_names)}"
-                )
+                raise ParameterError(f"unknown state '{key}'; known: {', '.join(self.state_names)}")
             x[self.state_names.index(key)] = float(value)
         return x
 

@@ -64,8 +64,6 @@ def as_signal(name: str, value: SignalLike) -> InputSignal:
     return InputSignal(name, table_t=t, table_v=v)
 
 
-def input_vector(
-    names: Sequence[str], signals: Mapping[str, InputSignal], t: float
-) -> np.ndarray:
+def input_vector(names: Sequence[str], signals: Mapping[str, InputSignal], t: float) -> np.ndarray:
     """Values of the plant inputs ``names`` at time ``t``."""
     return np.array([signals[n](t) for n in names], dtype=float)

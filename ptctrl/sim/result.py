@@ -83,15 +83,14 @@ class SimulationResult:
         df.insert(0, "time", self.t)
         return df.set_index("time")
 
-    def plot(
-        self, signals: Sequence[str] | None = None, *, title: str | None = None
-    ) -> Figure:
+    def plot(self, signals: Sequence[str] | None = None, *, title: str | None = None) -> Figure:
         """One subplot per signal against time; event instants as dotted lines."""
         import matplotlib.pyplot as plt
 
         names = list(signals) if signals else [n for n in self.names if n.count(".") == 1][:6]
-        fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(7, 1.8 * len(names) + 0.6),
-                                 squeeze=False)
+        fig, axes = plt.subplots(
+            len(names), 1, sharex=True, figsize=(7, 1.8 * len(names) + 0.6), squeeze=False
+        )
         for ax, name in zip(axes[:, 0], names, strict=True):
             ax.plot(self.t, self[name], lw=1.2)
             ax.set_ylabel(name, fontsize=8)

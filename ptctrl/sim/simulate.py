@@ -68,8 +68,9 @@ def simulate(
     inputs = dict(inputs or {})
     unknown = sorted(set(inputs) - set(plant.input_names))
     if unknown:
-        raise SimulationError(f"unknown inputs {unknown}; the plant's inputs are "
-                              f"{list(plant.input_names)}")
+        raise SimulationError(
+            f"unknown inputs {unknown}; the plant's inputs are {list(plant.input_names)}"
+        )
     missing = [n for n in plant.input_names if n not in inputs]
     if missing:
         raise SimulationError(f"no value given for inputs {missing}")
@@ -77,7 +78,7 @@ def simulate(
         raise SimulationError(f"t_final ({t_final}) and dt ({dt}) must be positive and finite")
     signals = {n: as_signal(n, v) for n, v in inputs.items()}
 
-    grid = list(np.arange(0.0, t_final, dt)) + [t_final]
+    grid = [*list(np.arange(0.0, t_final, dt)), t_final]
     extra = [t for s in signals.values() for t in s.breakpoints if 0 < t < t_final]
     schedule = sorted(((float(t), dict(m)) for t, m in mode_schedule), key=lambda e: e[0])
     extra += [t for t, _ in schedule if 0 < t < t_final]
@@ -114,8 +115,11 @@ def simulate(
         sim.set_inputs(input_vector(plant.input_names, signals, float(t_next)))
         record()
         if not np.all(np.isfinite(rows[-1])):
-            bad = [n for n, v in zip(sim.tools().dae.signal_names, rows[-1], strict=True)
-                   if not np.isfinite(v)]
+            bad = [
+                n
+                for n, v in zip(sim.tools().dae.signal_names, rows[-1], strict=True)
+                if not np.isfinite(v)
+            ]
             raise SimulationError(
                 f"non-finite signals {bad[:5]} at t = {sim.t:.9g} s in mode {sim.modes}"
             )

@@ -21,7 +21,7 @@ from ptctrl.errors import SimulationError
 from ptctrl.plant.dae import ModeDae
 from ptctrl.plant.plant import Plant
 
-__all__ = ["Event", "SolverOptions", "Simulator"]
+__all__ = ["Event", "Simulator", "SolverOptions"]
 
 
 @dataclass(frozen=True)
@@ -153,11 +153,14 @@ class Simulator:
     def _solve_z(self, tools: _ModeTools, x: np.ndarray, z_guess: np.ndarray) -> np.ndarray:
         if tools.z_solver is None:
             return np.zeros(0)
-        guess = z_guess if z_guess.shape == (tools.dae.z.numel(),) else np.zeros(tools.dae.z.numel())
+        guess = (
+            z_guess if z_guess.shape == (tools.dae.z.numel(),) else np.zeros(tools.dae.z.numel())
+        )
         z = np.array(tools.z_solver(guess, np.concatenate([x, self.u, self.p]))).ravel()
         res = np.array(
-            ca.Function("r", [tools.dae.z, tools.dae.x, tools.dae.u, tools.dae.p],
-                        [tools.dae.alg_expr])(z, x, self.u, self.p)
+            ca.Function(
+                "r", [tools.dae.z, tools.dae.x, tools.dae.u, tools.dae.p], [tools.dae.alg_expr]
+            )(z, x, self.u, self.p)
         ).ravel()
         if not np.all(np.isfinite(z)) or np.max(np.abs(res), initial=0.0) > 1e-6:
             raise SimulationError(
@@ -235,7 +238,7 @@ class Simulator:
             if self.modes in visited:
                 raise SimulationError(
                     f"mode chattering at t = {self.t:.9g} s: no consistent combination among "
-                    f"{visited + [dict(self.modes)]}; state {self.plant.state_dict(x_full)}"
+                    f"{[*visited, dict(self.modes)]}; state {self.plant.state_dict(x_full)}"
                 )
         raise SimulationError(
             f"more than {self.options.max_event_iterations} mode switches at t = {self.t:.9g} s"
@@ -260,9 +263,7 @@ class Simulator:
         if tools.integrator is None or h <= 0.0:
             return self.x.copy(), self.z.copy()
         try:
-            out = tools.integrator(
-                x0=self.x, z0=self.z, p=np.concatenate([self.u, self.p, [h]])
-            )
+            out = tools.integrator(x0=self.x, z0=self.z, p=np.concatenate([self.u, self.p, [h]]))
         except RuntimeError as exc:
             raise SimulationError(
                 f"integration failed between t = {self.t:.9g} s and {self.t + h:.9g} s in mode "
@@ -280,7 +281,6 @@ class Simulator:
 
     def advance(self, t_end: float) -> None:
         """Integrate to ``t_end`` with the current inputs, handling every event on the way."""
-        opts = self.options
         n_events = 0
         while self.t < t_end - 1e-15 * max(1.0, abs(t_end)):
             tools = self.tools()

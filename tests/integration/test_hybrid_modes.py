@@ -33,12 +33,25 @@ def _clutch_rig():
 def test_friction_clutch_locks_when_slip_crosses_zero_and_conserves_momentum():
     plant = _clutch_rig()
     J1, J2, T, w10 = 0.4, 1.2, 5.0, 100.0
-    params = {"J1.J": J1, "J2.J": J2, "clutch.mu": 0.3, "clutch.r_inner": 0.1,
-              "clutch.r_outer": 0.15, "clutch.n_faces": 2.0}
+    params = {
+        "J1.J": J1,
+        "J2.J": J2,
+        "clutch.mu": 0.3,
+        "clutch.r_inner": 0.1,
+        "clutch.r_outer": 0.15,
+        "clutch.n_faces": 2.0,
+    }
     f_normal = 400.0
     cap = 0.3 * (2.0 / 2.0) * (0.1 + 0.15) * f_normal  # 30 N·m
-    res = simulate(plant, params, {"T.tau": T, "clutch.f_normal": f_normal}, 5.0,
-                   x0={"J1.w": w10}, dt=0.01, options=TIGHT)
+    res = simulate(
+        plant,
+        params,
+        {"T.tau": T, "clutch.f_normal": f_normal},
+        5.0,
+        x0={"J1.w": w10},
+        dt=0.01,
+        options=TIGHT,
+    )
     locks = [e for e in res.events if e.after == "stuck"]
     assert len(locks) == 1
     t_lock = w10 / (cap / J2 + (cap - T) / J1)
@@ -56,8 +69,15 @@ def test_friction_clutch_breaks_away_above_capacity():
     plant = _clutch_rig()
     params = {"J1.J": 0.4, "J2.J": 1.2}
     # stuck initially; T/(J1+J2)·J2 = 0.75 T transmitted > capacity 7.5 N·m for T = 20 N·m
-    res = simulate(plant, params, {"T.tau": 20.0, "clutch.f_normal": 100.0}, 0.5,
-                   modes={"clutch.state": "stuck"}, dt=0.01, options=TIGHT)
+    res = simulate(
+        plant,
+        params,
+        {"T.tau": 20.0, "clutch.f_normal": 100.0},
+        0.5,
+        modes={"clutch.state": "stuck"},
+        dt=0.01,
+        options=TIGHT,
+    )
     assert res.mode("clutch.state")[-1] == "slip_forward"
     assert res["J1.w"][-1] > res["J2.w"][-1]
 
@@ -72,8 +92,7 @@ def test_one_way_clutch_holds_reverse_torque_and_frees_on_forward_torque():
     plant = b.build()
     J, w0, T_rev, T_fwd = 0.5, 4.0, -3.0, 2.0
     table = ([0.0, 1.5, 1.5 + 1e-9, 3.0], [T_rev, T_rev, T_fwd, T_fwd])
-    res = simulate(plant, {"J.J": J}, {"T.tau": table}, 3.0, x0={"J.w": w0}, dt=0.01,
-                   options=TIGHT)
+    res = simulate(plant, {"J.J": J}, {"T.tau": table}, 3.0, x0={"J.w": w0}, dt=0.01, options=TIGHT)
     lock, free = res.events[0], res.events[1]
     assert (lock.after, free.after) == ("locked", "free")
     assert lock.t == pytest.approx(-w0 * J / T_rev, abs=1e-6)  # w reaches zero
@@ -98,12 +117,20 @@ def test_pmdc_dynamometer_with_pid_holds_a_loaded_inertia_at_reference_speed():
     b.connect(sensor.w, pid.measurement)
     b.connect(pid.y, motor.v)
     plant = b.build()
-    params = {"dyno.J": 0.05, "dyno.R": 0.2, "dyno.L": 2e-3, "dyno.k": 0.8,
-              "shaft.c": 2e3, "shaft.d": 5.0, "load.J": 0.5,
-              "pid.kp": 5.0, "pid.ki": 20.0, "pid.kd": 0.0}
+    params = {
+        "dyno.J": 0.05,
+        "dyno.R": 0.2,
+        "dyno.L": 2e-3,
+        "dyno.k": 0.8,
+        "shaft.c": 2e3,
+        "shaft.d": 5.0,
+        "load.J": 0.5,
+        "pid.kp": 5.0,
+        "pid.ki": 20.0,
+        "pid.kd": 0.0,
+    }
     w_ref = 150.0
-    res = simulate(plant, params, {"pid.reference": w_ref, "load_torque.tau": -20.0}, 6.0,
-                   dt=0.01)
+    res = simulate(plant, params, {"pid.reference": w_ref, "load_torque.tau": -20.0}, 6.0, dt=0.01)
     steady = res.t > 4.0
     error = np.abs(res["load.w"][steady] - w_ref) / w_ref
     assert np.max(error) < 1e-3

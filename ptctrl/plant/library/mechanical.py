@@ -6,7 +6,6 @@ flange (see :mod:`ptctrl.plant.connectors`).
 
 from __future__ import annotations
 
-
 import casadi as ca
 
 from ptctrl.plant.component import Component, Equations, Mode, Parameter
@@ -58,10 +57,22 @@ class IdealGear(Component):
     """
 
     ratio = Parameter("1", default=1.0, doc="speed ratio w_a / w_b")
-    efficiency_forward = Parameter("1", default=1.0, lower=0.0, upper=1.0, positive=True,
-                                   doc="efficiency for power flowing a -> b")
-    efficiency_reverse = Parameter("1", default=1.0, lower=0.0, upper=1.0, positive=True,
-                                   doc="efficiency for power flowing b -> a")
+    efficiency_forward = Parameter(
+        "1",
+        default=1.0,
+        lower=0.0,
+        upper=1.0,
+        positive=True,
+        doc="efficiency for power flowing a -> b",
+    )
+    efficiency_reverse = Parameter(
+        "1",
+        default=1.0,
+        lower=0.0,
+        upper=1.0,
+        positive=True,
+        doc="efficiency for power flowing b -> a",
+    )
     modes_declared = (Mode("power_flow", ("forward", "reverse"), "forward"),)
 
     def __init__(self, name: str) -> None:
@@ -97,8 +108,9 @@ class SpringDamper(Component):
         super().__init__(name)
         self.flange_a = self.add_flange("flange_a")
         self.flange_b = self.add_flange("flange_b")
-        self.phi_rel = self.add_state("phi_rel", "rad", start=phi_start,
-                                      doc="angle of flange_b relative to flange_a")
+        self.phi_rel = self.add_state(
+            "phi_rel", "rad", start=phi_start, doc="angle of flange_b relative to flange_a"
+        )
         self.tau = self.add_algebraic("tau", "N*m", doc="shaft torque, = flange_b.tau")
 
     def equations(self, eq: Equations) -> None:
@@ -131,5 +143,3 @@ class BearingFriction(Component):
         drag = self.d * w + self.tau_coulomb * ca.tanh(w / self.w_reg)
         eq.add(self.flange.tau - drag)
         eq.energy(dissipated=drag * w)
-
-

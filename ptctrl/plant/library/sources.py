@@ -38,8 +38,9 @@ class SpeedSource(Component):
         super().__init__(name)
         self.flange = self.add_flange("flange")
         self.w_ref = self.add_input("w_ref", "rad/s")
-        self.w = self.add_state("w", "rad/s", start=w_start, motion=True,
-                                doc="speed imposed on the flange")
+        self.w = self.add_state(
+            "w", "rad/s", start=w_start, motion=True, doc="speed imposed on the flange"
+        )
 
     def equations(self, eq: Equations) -> None:
         eq.rigid(self.flange.w, self.w.sym)

@@ -26,8 +26,9 @@ def test_two_inertias_on_one_node_become_one_state():
     xdot = float(dae.f([2.0], [], [5.0], p))
     assert xdot == pytest.approx(5.0 / (0.3 + 0.7), rel=1e-14)
     # the merged speed is reported for both bodies, and the node torque splits by inertia
-    sig = dict(zip(dae.signal_names, np.array(dae.signals([2.0], [], [5.0], p)).ravel(),
-                   strict=True))
+    sig = dict(
+        zip(dae.signal_names, np.array(dae.signals([2.0], [], [5.0], p)).ravel(), strict=True)
+    )
     assert sig["J2.w"] == 2.0
     assert sig["J2.flange_a.tau"] == pytest.approx(0.7 * 5.0, rel=1e-14)
 
@@ -56,8 +57,13 @@ def test_grounded_group_has_no_state_and_carries_reaction():
     plant = b.build()
     dae = plant.dae()
     assert dae.x_names == ()
-    sig = dict(zip(dae.signal_names, np.array(dae.signals([], [], [3.0], plant.parameter_vector()))
-                   .ravel(), strict=True))
+    sig = dict(
+        zip(
+            dae.signal_names,
+            np.array(dae.signals([], [], [3.0], plant.parameter_vector())).ravel(),
+            strict=True,
+        )
+    )
     assert sig["housing.flange.tau"] == pytest.approx(3.0)
     assert sig["J.w"] == 0.0
 
@@ -83,7 +89,9 @@ def test_two_torque_sources_on_a_massless_node_are_singular():
     b = PlantBuilder()
     t1, t2 = b.add(TorqueSource("t1")), b.add(TorqueSource("t2"))
     b.connect(t1.flange, t2.flange)
-    with pytest.raises(AssemblyError, match=r"structurally singular.*under-determined.*t1\.flange\.w"):
+    with pytest.raises(
+        AssemblyError, match=r"structurally singular.*under-determined.*t1\.flange\.w"
+    ):
         b.build()
 
 

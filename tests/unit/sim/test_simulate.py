@@ -32,8 +32,9 @@ def test_two_inertia_natural_frequency_and_energy():
     j1, j2, c = 0.5, 2.0, 1000.0
     omega = np.sqrt(c * (j1 + j2) / (j1 * j2))
     period = 2 * np.pi / omega
-    res = simulate(plant, params, {"T.tau": 0.0}, 10 * period, x0={"J1.w": 1.0}, dt=period / 200,
-                   options=TIGHT)
+    res = simulate(
+        plant, params, {"T.tau": 0.0}, 10 * period, x0={"J1.w": 1.0}, dt=period / 200, options=TIGHT
+    )
     # J1.w oscillates about the common speed J1/(J1+J2) = 0.2 rad/s
     crossings = _crossings = _crossing_times(res.t, res["J1.w"], 0.2)
     measured = np.mean(np.diff(crossings))
@@ -47,8 +48,9 @@ def test_damped_shaft_dissipates_what_it_declares():
     plant, params = _two_mass_shaft(damping=5.0)
     res = simulate(plant, params, {"T.tau": 0.0}, 0.5, x0={"J1.w": 1.0}, dt=1e-4, options=TIGHT)
     stored = res.energy[:, 0] + res.energy[:, 1]
-    dissipated = np.concatenate([[0.0], np.cumsum(0.5 * (res.energy[1:, 2] + res.energy[:-1, 2])
-                                                  * np.diff(res.t))])
+    dissipated = np.concatenate(
+        [[0.0], np.cumsum(0.5 * (res.energy[1:, 2] + res.energy[:-1, 2]) * np.diff(res.t))]
+    )
     residual = (stored + dissipated - stored[0]) / stored[0]
     assert np.max(np.abs(residual)) < 1e-4  # trapezoidal quadrature error at dt = 1e-4 s
 
@@ -62,8 +64,9 @@ def test_gear_acceleration_without_hand_lumping():
     b.connect(gear.flange_b, j2.flange_a)
     plant = b.build()
     J1, J2, n, T = 0.1, 2.5, 3.5, 12.0
-    res = simulate(plant, {"J1.J": J1, "J2.J": J2, "gear.ratio": n}, {"T.tau": T}, 1.0,
-                   dt=0.1, options=TIGHT)
+    res = simulate(
+        plant, {"J1.J": J1, "J2.J": J2, "gear.ratio": n}, {"T.tau": T}, 1.0, dt=0.1, options=TIGHT
+    )
     accel = np.diff(res["J1.w"]) / np.diff(res.t)
     np.testing.assert_allclose(accel, T / (J1 + J2 / n**2), rtol=1e-9)
     np.testing.assert_allclose(res["J2.w"], res["J1.w"] / n, rtol=1e-12)
@@ -87,8 +90,7 @@ def test_failing_integration_names_time_mode_and_state():
     plant, params = _two_mass_shaft()
     tight_steps = SolverOptions(max_num_steps=3)
     with pytest.raises(SimulationError, match=r"integration failed between t = 0 s.*J1\.w"):
-        simulate(plant, params, {"T.tau": 1.0}, 1.0, x0={"J1.w": 1.0}, dt=0.5,
-                 options=tight_steps)
+        simulate(plant, params, {"T.tau": 1.0}, 1.0, x0={"J1.w": 1.0}, dt=0.5, options=tight_steps)
 
 
 def test_result_table_and_plot():
