@@ -1,0 +1,5 @@
+"""Trim and linearization of assembled plants."""
+
+from ptctrl.linearize.operating_point import OperatingPoint, TrimProblem, find_operating_point
+
+__all__ = ["OperatingPoint", "TrimProblem", "find_operating_point"]
