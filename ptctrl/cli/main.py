@@ -13,13 +13,13 @@ import sys
 from collections.abc import Sequence
 
 import ptctrl
-from ptctrl.cli import demo, params
+from ptctrl.cli import demo, params, study
 from ptctrl.errors import PtctrlError
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Command modules, each exposing ``register(subparsers)``.
-COMMANDS = (demo, params)
+COMMANDS = (demo, params, study)
 
 EPILOG = """\
 exit codes:

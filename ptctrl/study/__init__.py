@@ -1,0 +1,52 @@
+"""Studies: reproducible computations behind ``ptctrl study run NAME``.
+
+Each study lives in its own module and is listed in :data:`STUDIES` (an explicit, immutable
+catalogue: adding a study means adding its module here). The scripts in the repository's
+``studies/`` folder are thin wrappers around :func:`run_study`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+from ptctrl.errors import PtctrlError
+from ptctrl.study.base import Study, StudyContext, StudyOutput
+
+__all__ = ["all_studies", "Study", "StudyContext", "StudyOutput", "get_study", "run_study"]
+
+
+def _catalogue() -> tuple[Study, ...]:
+    from ptctrl.study import tc_dyno, tc_sensitivity
+
+    return (tc_sensitivity.STUDY, tc_dyno.STUDY)
+
+
+def get_study(name: str) -> Study:
+    """The study called ``name``; the error lists the known ones."""
+    for study in all_studies():
+        if study.name == name:
+            return study
+    known = ", ".join(s.name for s in all_studies())
+    raise PtctrlError(f"unknown study '{name}'; known studies: {known}")
+
+
+def all_studies() -> tuple[Study, ...]:
+    """Every registered study, in catalogue order."""
+    return _catalogue()
+
+
+def run_study(
+    name: str,
+    out: Path,
+    *,
+    quick: bool = False,
+    params: Mapping[str, float] | None = None,
+    progress: Callable[[str], object] = print,
+) -> StudyOutput:
+    """Run study ``name`` into folder ``out`` (created)."""
+    study = get_study(name)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    context = StudyContext(out=out, quick=quick, params=dict(params or {}), progress=progress)
+    return study.run(context)
