@@ -26,6 +26,7 @@ and the key, e.g. ``"params.toml: [J1] J: value -1.0 must be > 0 [kg*m^2]"``.
 from __future__ import annotations
 
 import difflib
+import importlib
 import importlib.resources
 import json
 import math
@@ -52,6 +53,9 @@ __all__ = [
     "validate_parameter_file",
 ]
 
+#: Packages whose component classes parameter files may name.
+COMPONENT_PACKAGES = ("ptctrl.plant.library", "ptctrl.plant.converter")
+
 #: Key of a component table that names the component class instead of a parameter.
 COMPONENT_KEY = "component"
 
@@ -60,7 +64,8 @@ _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 
 # -- component classes -------------------------------------------------------------------
 def _all_component_classes() -> list[type[Component]]:
-    import ptctrl.plant.library  # noqa: F401  (registers the library's classes)
+    for package in COMPONENT_PACKAGES:
+        importlib.import_module(package)
 
     seen: dict[type[Component], None] = {}
     stack = list(Component.__subclasses__())
@@ -76,7 +81,7 @@ def component_class(name: str) -> type[Component]:
     """Find a component class by its name.
 
     Searches every subclass of :class:`~ptctrl.plant.component.Component` (recursively)
-    after importing :mod:`ptctrl.plant.library`, so user classes are found once their
+    after importing the packages of :data:`COMPONENT_PACKAGES`, so user classes are found once their
     module is imported.
 
     Parameters

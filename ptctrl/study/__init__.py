@@ -13,7 +13,7 @@ from pathlib import Path
 from ptctrl.errors import PtctrlError
 from ptctrl.study.base import Study, StudyContext, StudyOutput
 
-__all__ = ["all_studies", "Study", "StudyContext", "StudyOutput", "get_study", "run_study"]
+__all__ = ["Study", "StudyContext", "StudyOutput", "all_studies", "get_study", "run_study"]
 
 
 def _catalogue() -> tuple[Study, ...]:
