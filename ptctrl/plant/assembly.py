@@ -83,12 +83,7 @@ def _collect(topology: Topology, modes: dict[str, str]):  # type: ignore[no-unty
     eqs: list[_Equation] = []
     links: list[RigidLink] = []
     guards: list[Guard] = []
-    energy: dict[str, list[ca.SX]] = {
-        "kinetic": [],
-        "potential": [],
-        "dissipated": [],
-        "supplied": [],
-    }
+    energy: dict[str, list[ca.SX]] = {}  # component -> [kinetic, potential, dissipated, supplied]
     for comp in topology.components:
         own = {k.split(".", 1)[1]: v for k, v in modes.items() if k.split(".", 1)[0] == comp.name}
         eq = comp.collect(own)
@@ -96,10 +91,8 @@ def _collect(topology: Topology, modes: dict[str, str]):  # type: ignore[no-unty
         for a, b, ratio in eq.rigid_links:
             links.append(RigidLink(a, b, ca.SX(ratio), comp.name))
         guards.extend(eq.guards)
-        energy["kinetic"].extend(eq.kinetic)
-        energy["potential"].extend(eq.potential)
-        energy["dissipated"].extend(eq.dissipated)
-        energy["supplied"].extend(eq.supplied)
+        kinds = (eq.kinetic, eq.potential, eq.dissipated, eq.supplied)
+        energy[comp.name] = [ca.sum1(ca.vertcat(*k)) if k else ca.SX(0.0) for k in kinds]
     connected: set[int] = set()
     for node in topology.nodes:
         label = "node(" + ", ".join(p.path for p in node) + ")"
@@ -312,12 +305,12 @@ def _eliminate(
                 output_names.append(port.path)
     y = resolve(outputs)
     guard_expr = resolve([g.expr for g in guards])
-    energy_expr = resolve(
-        [
-            ca.sum1(ca.vertcat(*energy[k])) if energy[k] else ca.SX(0.0)
-            for k in ("kinetic", "potential", "dissipated", "supplied")
-        ]
-    )
+    energy_names = tuple(energy)
+    per_component = resolve([e for name in energy_names for e in energy[name]])
+    if energy_names:
+        energy_expr = ca.sum2(ca.reshape(per_component, 4, len(energy_names)))
+    else:
+        energy_expr = ca.SX.zeros(4, 1)
 
     u_syms = [p.sym for p in topology.inputs]
     p_list = topology.parameter_symbols()
@@ -346,6 +339,8 @@ def _eliminate(
         guard_expr=guard_expr,
         expand_expr=ca.vertcat(*expand) if expand else ca.SX(0, 1),
         energy_expr=energy_expr,
+        energy_names=energy_names,
+        energy_component_expr=per_component,
     )
 
 

@@ -44,6 +44,8 @@ class ModeDae:
     guard_expr: ca.SX = field(repr=False)
     expand_expr: ca.SX = field(repr=False)
     energy_expr: ca.SX = field(repr=False)
+    energy_names: tuple[str, ...] = ()
+    energy_component_expr: ca.SX = field(default_factory=lambda: ca.SX(0, 1), repr=False)
 
     # -- named CasADi functions -----------------------------------------------------
     def _fn(self, name: str, out: ca.SX, out_name: str) -> ca.Function:
@@ -80,6 +82,18 @@ class ModeDae:
     def energy(self) -> ca.Function:
         """``[kinetic, potential, dissipated power, supplied power]`` in J, J, W, W."""
         return self._cached("energy", lambda: self._fn("energy", self.energy_expr, "e"))
+
+    @property
+    def energy_by_component(self) -> ca.Function:
+        """``(4, n)`` matrix: rows kinetic J, potential J, dissipated W, supplied W; one
+        column per component of :attr:`energy_names`."""
+
+        def make() -> ca.Function:
+            n = len(self.energy_names)
+            out = ca.reshape(self.energy_component_expr, 4, n) if n else ca.SX(4, 0)
+            return self._fn("energy_by_component", out, "e")
+
+        return self._cached("energy_by_component", make)
 
     @property
     def expand(self) -> ca.Function:

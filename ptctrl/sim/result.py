@@ -14,7 +14,64 @@ if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
 
-__all__ = ["SimulationResult"]
+__all__ = ["EnergyBalance", "SimulationResult"]
+
+
+def _integral(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Trapezoidal integral along axis 0 (instants listed twice at events add nothing)."""
+    dt = np.diff(t)
+    return np.sum(0.5 * (y[1:] + y[:-1]) * dt.reshape((-1,) + (1,) * (y.ndim - 1)), axis=0)
+
+
+@dataclass(frozen=True)
+class EnergyBalance:
+    """Where the energy of a run went, per component.
+
+    Attributes
+    ----------
+    components
+        Component names.
+    supplied, dissipated
+        Integrated supplied / dissipated energy per component [J].
+    stored_change
+        Change of kinetic + potential energy per component [J].
+    residual
+        ``(Σ supplied − Σ dissipated − Σ Δstored) / Σ supplied`` (relative; uses the
+        throughput ``max(Σ supplied, Σ dissipated)`` when nothing is supplied).
+    """
+
+    components: tuple[str, ...]
+    supplied: np.ndarray
+    dissipated: np.ndarray
+    stored_change: np.ndarray
+    residual: float
+
+    @classmethod
+    def from_result(cls, res: SimulationResult) -> EnergyBalance:
+        e = res.energy_by_component
+        if e is None or not len(res.t):
+            raise ValueError("the result carries no per-component energy")
+        stored = e[:, 0, :] + e[:, 1, :]
+        supplied = _integral(res.t, e[:, 3, :])
+        dissipated = _integral(res.t, e[:, 2, :])
+        change = stored[-1] - stored[0]
+        scale = max(
+            float(np.sum(np.abs(supplied))),
+            float(np.sum(np.abs(dissipated))),
+            float(np.sum(np.abs(change))),
+            1e-300,
+        )
+        residual = float((np.sum(supplied) - np.sum(dissipated) - np.sum(change)) / scale)
+        return cls(res.energy_components, supplied, dissipated, change, residual)
+
+    def to_dict(self) -> dict[str, dict[str, float]]:
+        """``{component: {"supplied_J", "dissipated_J", "stored_change_J"}}``."""
+        return {
+            name: {"supplied_J": float(s), "dissipated_J": float(d), "stored_change_J": float(c)}
+            for name, s, d, c in zip(
+                self.components, self.supplied, self.dissipated, self.stored_change, strict=True
+            )
+        }
 
 
 @dataclass(frozen=True)
@@ -36,6 +93,8 @@ class SimulationResult:
     energy
         Array (len(t), 4): kinetic [J], potential [J], dissipated power [W], supplied
         power [W], as declared by the components.
+    energy_by_component
+        Array (len(t), 4, len(energy_components)): the same per component.
     """
 
     t: np.ndarray
@@ -45,6 +104,8 @@ class SimulationResult:
     events: tuple[Event, ...]
     energy: np.ndarray
     wall_time_s: float = 0.0
+    energy_components: tuple[str, ...] = ()
+    energy_by_component: np.ndarray | None = field(default=None, repr=False)
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -72,6 +133,10 @@ class SimulationResult:
         """Simulated seconds per wall-clock second."""
         span = float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
         return span / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+
+    def energy_balance(self) -> EnergyBalance:
+        """Energy bookkeeping over the run (trapezoidal integration of the power flows)."""
+        return EnergyBalance.from_result(self)
 
     def to_dataframe(self) -> pd.DataFrame:
         """Signals (and one column per mode variable) indexed by time."""

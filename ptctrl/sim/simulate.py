@@ -96,12 +96,15 @@ def simulate(
     rows: list[np.ndarray] = []
     mode_rec: list[dict[str, str]] = []
     energy: list[np.ndarray] = []
+    energy_parts: list[np.ndarray] = []
 
     def record() -> None:
         t_rec.append(sim.t)
         rows.append(sim.signals())
         mode_rec.append(dict(sim.modes))
-        energy.append(sim.energy())
+        parts = sim.energy_by_component()
+        energy_parts.append(parts)
+        energy.append(parts.sum(axis=1))
 
     record()
     for t_next in grid[1:]:
@@ -133,4 +136,6 @@ def simulate(
         events=tuple(sim.events),
         energy=np.vstack(energy),
         wall_time_s=wall,
+        energy_components=sim.tools().dae.energy_names,
+        energy_by_component=np.stack(energy_parts),
     )

@@ -354,3 +354,8 @@ class Simulator:
         """[kinetic J, potential J, dissipated W, supplied W] at the current time."""
         tools = self.tools()
         return np.array(tools.energy(self.x, self.z, self.u, self.p)).ravel()
+
+    def energy_by_component(self) -> np.ndarray:
+        """(4, n_components): the same four quantities per component."""
+        fn = self.tools().dae.energy_by_component
+        return np.array(fn(self.x, self.z, self.u, self.p))
