@@ -1,11 +1,15 @@
 """Simulation of assembled plants: hybrid integration with events, results."""
 
+from ptctrl.sim.closed_loop import Action, ClosedLoopResult, Controller, simulate_closed_loop
 from ptctrl.sim.inputs import InputSignal, as_signal
 from ptctrl.sim.result import SimulationResult
 from ptctrl.sim.simulate import simulate
 from ptctrl.sim.simulator import Event, Simulator, SolverOptions
 
 __all__ = [
+    "Action",
+    "ClosedLoopResult",
+    "Controller",
     "Event",
     "InputSignal",
     "SimulationResult",
@@ -13,4 +17,5 @@ __all__ = [
     "SolverOptions",
     "as_signal",
     "simulate",
+    "simulate_closed_loop",
 ]

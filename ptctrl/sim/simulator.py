@@ -106,6 +106,7 @@ class Simulator:
 
     # -- per-mode compiled functions ---------------------------------------------------
     def tools(self, modes: Mapping[str, str] | None = None) -> _ModeTools:
+        """Compiled functions of ``modes`` (default: the current modes), built on first use."""
         key = tuple(sorted((modes or self.modes).items()))
         if key not in self._tools:
             self._tools[key] = self._make_tools(self.plant.dae(dict(key)))
@@ -206,12 +207,19 @@ class Simulator:
             raise SimulationError(f"bad input vector {u!r} at t = {self.t:.9g} s")
         changed = not np.array_equal(u, self.u)
         self.u = u
-        if changed:
+        if not changed:
+            return
+        tools = self.tools()
+        if tools.z_solver is not None:
+            self.z = self._solve_z(tools, self.x, self.z)
+        if self._violated(tools):
             self._enter(self.full_state(), cause="input change")
 
     def command_modes(self, modes: Mapping[str, str], cause: str = "command") -> None:
         """Set commanded mode variables (e.g. a gear) at the current time."""
         new = self.plant.complete_modes({**self.modes, **modes})
+        if new == self.modes:
+            return
         x_full = self.full_state()
         for key, value in new.items():
             if value != self.modes[key]:

@@ -1,0 +1,14 @@
+"""Rule-based controllers: driver model, shift and lock-up schedules, their composition."""
+
+from ptctrl.controllers.baseline import BaselineController, EngineCalibration
+from ptctrl.controllers.driver import Driver, DriverGains
+from ptctrl.controllers.shift_schedule import LockupSchedule, ShiftSchedule
+
+__all__ = [
+    "BaselineController",
+    "Driver",
+    "DriverGains",
+    "EngineCalibration",
+    "LockupSchedule",
+    "ShiftSchedule",
+]

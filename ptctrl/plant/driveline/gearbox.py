@@ -1,0 +1,101 @@
+"""Four-speed automatic gearbox with clutch-to-clutch shifts (thesis eqs. 3.13–3.14, 5.2–5.3)."""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ptctrl.plant.component import Component, Equations, Mode, Parameter
+
+__all__ = ["AutomaticGearbox"]
+
+GEARS = ("N", "1", "2", "3", "4")
+
+
+class AutomaticGearbox(Component):
+    """Gearbox ``flange_a`` (input, turbine side) → ``flange_b`` (output, final drive).
+
+    Mode variables:
+
+    ``gear`` (commanded): ``"N"`` (neutral: no torque) or ``"1"`` … ``"4"``, ratios
+    ``ratio_i = w_a / w_b`` and efficiencies ``efficiency_i`` of Table 3.3.
+
+    ``phase``: ``"engaged"`` (the gear's clutch is locked: ``w_a = ratio · w_b``; power
+    flowing in → out leaves ``τ_b = −η·ratio·τ_a`` — thesis 3.13 — and power flowing back
+    ``τ_a = −η·τ_b/ratio``, so the efficiency always acts in the direction of power flow),
+    or, during a shift, ``"slip_up"`` / ``"slip_down"``: the offgoing clutch has released
+    and the oncoming clutch of ``gear`` slips with torque ``shift_capacity`` until its
+    slip ``w_a/ratio − w_b`` crosses zero, when it locks (guard → ``"engaged"``). An upshift
+    slips ``"slip_up"`` (the input is above its new synchronous speed and is pulled down),
+    a downshift ``"slip_down"`` (the input is pulled up). The shift is therefore an
+    inertia phase through a friction clutch — speeds change continuously, no jump — with
+    the torque converter decoupling the engine from the turbine-side speed change. The
+    torque phase (the overlap of the two clutches) is collapsed into the instant of the
+    command: the output torque steps to the oncoming clutch's capacity. Command a shift
+    with both variables, e.g. ``{"gearbox.gear": "2", "gearbox.phase": "slip_up"}``.
+
+    ``power_flow`` (guarded): ``"forward"`` while the input delivers power, ``"reverse"``
+    while the output drives the input (engine braking); only used while engaged.
+    """
+
+    ratio_1 = Parameter("1", default=2.8, positive=True, doc="gear 1 ratio (Table 3.3)")
+    ratio_2 = Parameter("1", default=1.6, positive=True, doc="gear 2 ratio")
+    ratio_3 = Parameter("1", default=1.1, positive=True, doc="gear 3 ratio")
+    ratio_4 = Parameter("1", default=0.8, positive=True, doc="gear 4 ratio")
+    efficiency_1 = Parameter("1", default=0.94, positive=True, upper=1.0, doc="gear 1 efficiency")
+    efficiency_2 = Parameter("1", default=0.94, positive=True, upper=1.0, doc="gear 2 efficiency")
+    efficiency_3 = Parameter("1", default=1.0, positive=True, upper=1.0, doc="gear 3 efficiency")
+    efficiency_4 = Parameter("1", default=0.98, positive=True, upper=1.0, doc="gear 4 efficiency")
+    shift_capacity = Parameter(
+        "N*m",
+        default=250.0,
+        positive=True,
+        doc="torque of the slipping oncoming clutch during a shift",
+    )
+
+    modes_declared = (
+        Mode("gear", GEARS, "1", commanded=True),
+        Mode("phase", ("engaged", "slip_up", "slip_down"), "engaged"),
+        Mode("power_flow", ("forward", "reverse"), "forward"),
+    )
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.flange_a = self.add_flange("flange_a")
+        self.flange_b = self.add_flange("flange_b")
+        self.ratio = self.add_algebraic("ratio", "1", doc="ratio of the selected gear (0 in N)")
+
+    def gear_ratio(self, gear: str) -> ca.SX:
+        """Ratio parameter of ``gear`` (``"1"`` … ``"4"``)."""
+        return getattr(self, f"ratio_{gear}")
+
+    def gear_efficiency(self, gear: str) -> ca.SX:
+        """Efficiency parameter of ``gear``."""
+        return getattr(self, f"efficiency_{gear}")
+
+    def equations(self, eq: Equations) -> None:
+        a, b = self.flange_a, self.flange_b
+        gear, phase = eq.modes["gear"], eq.modes["phase"]
+        if gear == "N":
+            eq.add(a.tau, b.tau, self.ratio.sym)
+            eq.energy(dissipated=ca.SX(0.0))
+            return
+        n, eff = self.gear_ratio(gear), self.gear_efficiency(gear)
+        eq.add(self.ratio.sym - n)
+        if phase == "engaged":
+            eq.rigid(a.w, b.w, n)
+            if eq.modes["power_flow"] == "forward":
+                eq.add(b.tau + eff * n * a.tau)
+                eq.guard(a.tau * a.w, "power_flow", "reverse")
+            else:
+                eq.add(a.tau + eff * b.tau / n)
+                eq.guard(b.tau * b.w, "power_flow", "forward")
+        else:
+            cap = self.shift_capacity
+            slip = a.w / n - b.w
+            if phase == "slip_up":
+                eq.add(a.tau - cap / n, b.tau + eff * cap)
+                eq.guard(slip, "phase", "engaged")
+            else:
+                eq.add(b.tau - cap, a.tau + eff * cap / n)
+                eq.guard(-slip, "phase", "engaged")
+        eq.energy(dissipated=a.tau * a.w + b.tau * b.w)

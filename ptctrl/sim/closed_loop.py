@@ -1,0 +1,197 @@
+"""Closed-loop simulation: any controller, sampled with a zero-order hold.
+
+A controller is any object with the :class:`Controller` protocol: it names the signals it
+measures, and every sample period ``step(t, y)`` returns an :class:`Action` — input values
+to hold until the next sample and commanded modes (a gear, a lock-up clutch). Rule-based
+drivers, shift schedules and MPC controllers all fit.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from ptctrl.errors import SimulationError
+from ptctrl.plant.plant import Plant
+from ptctrl.sim.inputs import SignalLike, as_signal
+from ptctrl.sim.result import SimulationResult
+from ptctrl.sim.simulator import Simulator, SolverOptions
+
+__all__ = ["Action", "ClosedLoopResult", "Controller", "simulate_closed_loop"]
+
+
+@dataclass(frozen=True)
+class Action:
+    """What a controller applies until its next sample.
+
+    Attributes
+    ----------
+    inputs
+        Plant input values by path (held, zero-order).
+    modes
+        Commanded mode values by path (e.g. ``{"gearbox.gear": "2"}``).
+    info
+        Anything the controller wants logged (predictions, solver status, ...).
+    """
+
+    inputs: Mapping[str, float] = field(default_factory=dict)
+    modes: Mapping[str, str] = field(default_factory=dict)
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Protocol of everything :func:`simulate_closed_loop` can drive a plant with."""
+
+    @property
+    def measurements(self) -> Sequence[str]:
+        """Signal paths the controller reads."""
+        ...
+
+    def reset(self, t0: float) -> None:
+        """Prepare for a run starting at ``t0``."""
+        ...
+
+    def step(self, t: float, y: Mapping[str, float]) -> Action:
+        """Decide the action at sample time ``t`` from the measurements ``y``."""
+        ...
+
+
+@dataclass(frozen=True)
+class ClosedLoopResult:
+    """A closed-loop run: the plant trajectory and the controller's log.
+
+    Attributes
+    ----------
+    result
+        Plant signals at every sample (after the action was applied).
+    actions
+        The action of every sample.
+    step_time_s
+        Wall time of every ``controller.step`` call [s].
+    """
+
+    result: SimulationResult
+    actions: tuple[Action, ...]
+    step_time_s: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.result[name]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.result.t
+
+
+def simulate_closed_loop(
+    plant: Plant,
+    controller: Controller,
+    t_final: float,
+    *,
+    params: Mapping[str, float] | None = None,
+    dt: float = 0.05,
+    inputs: Mapping[str, SignalLike] | None = None,
+    x0: Mapping[str, float] | None = None,
+    modes: Mapping[str, str] | None = None,
+    options: SolverOptions | None = None,
+) -> ClosedLoopResult:
+    """Run ``plant`` under ``controller`` sampled every ``dt`` seconds.
+
+    Parameters
+    ----------
+    plant
+        Assembled plant.
+    controller
+        Any object following :class:`Controller`.
+    t_final
+        End time [s].
+    params
+        Plant parameter values by path.
+    dt
+        Sample period [s]; actions are held (zero-order) in between.
+    inputs
+        Exogenous inputs the controller does not set (road grade, wind, ...): constants,
+        callables of time or ``(times, values)`` tables, sampled every ``dt``.
+    x0, modes
+        Initial state (full-state names) and modes.
+    options
+        Integrator settings.
+
+    Raises
+    ------
+    SimulationError
+        If an input is set by nobody, or on integration failure.
+    """
+    exogenous = {n: as_signal(n, v) for n, v in (inputs or {}).items()}
+    unknown = sorted(set(exogenous) - set(plant.input_names))
+    if unknown:
+        raise SimulationError(f"unknown inputs {unknown}")
+    sim = Simulator(plant, params, options)
+    index = {n: i for i, n in enumerate(plant.input_names)}
+    wall0 = time.perf_counter()
+    sim.reset(0.0, x0, modes)
+    controller.reset(0.0)
+    signal_names = sim.tools().dae.signal_names
+    picks = [signal_names.index(n) if n in signal_names else -1 for n in controller.measurements]
+    missing = [n for n, i in zip(controller.measurements, picks, strict=True) if i < 0]
+    if missing:
+        raise SimulationError(f"controller measures unknown signals {missing}")
+    set_by_controller: set[str] = set()
+
+    t_rec, rows, mode_rec, energy, parts = [], [], [], [], []
+    actions: list[Action] = []
+    step_times: list[float] = []
+    n_steps = int(np.ceil(t_final / dt - 1e-9))
+    for k in range(n_steps + 1):
+        t = min(k * dt, t_final)
+        signals = sim.signals()
+        y = {n: float(signals[i]) for n, i in zip(controller.measurements, picks, strict=True)}
+        c0 = time.perf_counter()
+        action = controller.step(t, y)
+        step_times.append(time.perf_counter() - c0)
+        actions.append(action)
+        if action.modes:
+            sim.command_modes(action.modes, cause="controller")
+        u = sim.u.copy()
+        for name, sig in exogenous.items():
+            u[index[name]] = sig(t)
+        for name, value in action.inputs.items():
+            if name not in index:
+                raise SimulationError(f"controller sets unknown input '{name}' at t = {t:g} s")
+            u[index[name]] = float(value)
+            set_by_controller.add(name)
+        if k == 0:
+            unset = [
+                n for n in plant.input_names if n not in exogenous and n not in set_by_controller
+            ]
+            if unset:
+                raise SimulationError(
+                    f"inputs {unset} are set neither by the controller nor as exogenous inputs"
+                )
+        sim.set_inputs(u)
+        t_rec.append(sim.t)
+        rows.append(sim.signals())
+        mode_rec.append(dict(sim.modes))
+        e = sim.energy_by_component()
+        parts.append(e)
+        energy.append(e.sum(axis=1))
+        if k < n_steps:
+            sim.advance(min((k + 1) * dt, t_final))
+    wall = time.perf_counter() - wall0
+    dae = sim.tools().dae
+    result = SimulationResult(
+        t=np.array(t_rec),
+        names=dae.signal_names,
+        values=np.vstack(rows),
+        modes=tuple(mode_rec),
+        events=tuple(sim.events),
+        energy=np.vstack(energy),
+        wall_time_s=wall,
+        energy_components=dae.energy_names,
+        energy_by_component=np.stack(parts),
+    )
+    return ClosedLoopResult(result, tuple(actions), np.array(step_times))
