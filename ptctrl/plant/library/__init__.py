@@ -4,7 +4,7 @@ from ptctrl.plant.library.clutches import FrictionClutch, OneWayClutch
 from ptctrl.plant.library.electrical import PMDCMotor
 from ptctrl.plant.library.mechanical import BearingFriction, Fixed, IdealGear, Inertia, SpringDamper
 from ptctrl.plant.library.sensors import PowerSensor, SpeedSensor, TorqueSensor
-from ptctrl.plant.library.signals import PID
+from ptctrl.plant.library.signals import PID, Switch
 from ptctrl.plant.library.sources import ForceSource, SpeedSource, TorqueSource
 from ptctrl.plant.library.translational import FixedT, IdealRollingWheel, LinearDamperT, Mass
 
@@ -26,6 +26,7 @@ __all__ = [
     "SpeedSensor",
     "SpeedSource",
     "SpringDamper",
+    "Switch",
     "TorqueSensor",
     "TorqueSource",
 ]
