@@ -54,7 +54,11 @@ __all__ = [
 ]
 
 #: Packages whose component classes parameter files may name.
-COMPONENT_PACKAGES = ("ptctrl.plant.library", "ptctrl.plant.converter")
+COMPONENT_PACKAGES = (
+    "ptctrl.plant.library",
+    "ptctrl.plant.converter",
+    "ptctrl.plant.driveline",
+)
 
 #: Key of a component table that names the component class instead of a parameter.
 COMPONENT_KEY = "component"

@@ -1,0 +1,17 @@
+"""The assembled conventional powertrain and its drive-cycle runs."""
+
+from ptctrl.powertrain.builder import ENGINES, build_powertrain, default_parameters
+from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
+from ptctrl.powertrain.runs import CycleRun, baseline_controller, run_cycle, standstill_state
+
+__all__ = [
+    "ENGINES",
+    "CycleKpis",
+    "CycleRun",
+    "baseline_controller",
+    "build_powertrain",
+    "cycle_kpis",
+    "default_parameters",
+    "run_cycle",
+    "standstill_state",
+]

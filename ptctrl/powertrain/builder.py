@@ -1,0 +1,86 @@
+"""The conventional automatic powertrain of thesis Fig. 1.3 / Chapter 5, assembled from parts.
+
+engine ─ converter(pump|turbine) ─ gearbox ─ final_drive ─ drive_shaft ─ wheel ┬ brake
+                                                                              └ tire ─ vehicle
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from ptctrl.errors import AssemblyError
+from ptctrl.plant import Component, Plant, PlantBuilder
+from ptctrl.plant.converter import TorqueConverter
+from ptctrl.plant.driveline import AutomaticGearbox, DiscBrake, Tire, Vehicle
+from ptctrl.plant.library import IdealGear, Inertia, SpringDamper
+from ptctrl.plant.parameters import ParameterSet, load_parameters, packaged_parameter_file
+
+__all__ = ["ENGINES", "build_powertrain", "default_parameters"]
+
+#: Engine variants :func:`build_powertrain` knows.
+ENGINES = ("mvem",)
+
+_PARAMETER_FILES = {
+    "mvem": ("sedan_engine_mvem", "honda_crv_converter", "sedan_driveline"),
+}
+
+
+def _engine(variant: str) -> Component:
+    if variant == "mvem":
+        from ptctrl.plant.engine import MeanValueEngine
+
+        return MeanValueEngine("engine")
+    raise AssemblyError(f"unknown engine variant '{variant}'; known: {', '.join(ENGINES)}")
+
+
+def build_powertrain(
+    engine: str = "mvem", *, lockup: bool = True, converter_variant: str = "hybrid"
+) -> Plant:
+    """Assemble the powertrain.
+
+    Parameters
+    ----------
+    engine
+        Engine variant (one of :data:`ENGINES`); every variant has one output flange.
+    lockup
+        Give the converter its lock-up clutch (input ``converter.lockup_capacity``).
+    converter_variant
+        ``"hybrid"`` (exact modes, for simulation) or ``"smooth"`` (for MPC models).
+
+    Returns
+    -------
+    Plant
+        Components ``engine``, ``converter``, ``gearbox``, ``final_drive``, ``drive_shaft``,
+        ``wheel``, ``brake``, ``tire``, ``vehicle``.
+    """
+    b = PlantBuilder()
+    eng = b.add(_engine(engine))
+    tc = b.add(TorqueConverter("converter", variant=converter_variant, lockup=lockup))
+    gearbox = b.add(AutomaticGearbox("gearbox"))
+    final_drive = b.add(IdealGear("final_drive"))
+    shaft = b.add(SpringDamper("drive_shaft"))
+    wheel = b.add(Inertia("wheel"))
+    brake = b.add(DiscBrake("brake"))
+    tire = b.add(Tire("tire"))
+    vehicle = b.add(Vehicle("vehicle"))
+    b.connect(eng.flange, tc.pump)  # type: ignore[attr-defined]
+    b.connect(tc.turbine, gearbox.flange_a)
+    b.connect(gearbox.flange_b, final_drive.flange_a)
+    b.connect(final_drive.flange_b, shaft.flange_a)
+    b.connect(shaft.flange_b, wheel.flange_a)
+    b.connect(wheel.flange_b, brake.flange)
+    b.connect(wheel.flange_b, tire.flange)
+    b.connect(tire.flange_t, vehicle.flange)
+    return b.build()
+
+
+def default_parameters(
+    engine: str = "mvem", overrides: Mapping[str, float] | None = None
+) -> ParameterSet:
+    """The sedan's parameter set (thesis Tables 3.1, 3.3, 3.4, 4.1, 5.1) for ``engine``."""
+    if engine not in _PARAMETER_FILES:
+        raise AssemblyError(f"unknown engine variant '{engine}'; known: {', '.join(ENGINES)}")
+    merged = ParameterSet()
+    for name in _PARAMETER_FILES[engine]:
+        merged = merged.merged(load_parameters(packaged_parameter_file(name)))
+    return merged.with_overrides(dict(overrides or {})) if overrides else merged

@@ -1,0 +1,69 @@
+"""Key figures of a drive-cycle run: fuel, tracking, shifts, jerk, energy."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ptctrl.cycles import DriveCycle
+from ptctrl.sim.closed_loop import ClosedLoopResult
+
+__all__ = ["FUEL_DENSITY", "CycleKpis", "cycle_kpis"]
+
+#: Gasoline density [kg/L] for volumetric consumption.
+FUEL_DENSITY = 0.745
+
+
+@dataclass(frozen=True)
+class CycleKpis:
+    """KPIs of one run (units in the names)."""
+
+    cycle: str
+    distance_km: float
+    fuel_g: float
+    fuel_l_per_100km: float
+    speed_rms_error_kmh: float
+    speed_max_error_kmh: float
+    within_2kmh_fraction: float
+    shifts: int
+    jerk_rms_m_s3: float
+    energy_balance_residual: float
+    wall_time_s: float
+    real_time_factor: float
+
+    def to_dict(self) -> dict[str, float | int | str]:
+        return asdict(self)
+
+
+def _integral(t: np.ndarray, y: np.ndarray) -> float:
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def cycle_kpis(run: ClosedLoopResult, cycle: DriveCycle) -> CycleKpis:
+    """KPIs of ``run`` against ``cycle`` (signal names of the standard powertrain)."""
+    res = run.result
+    t = res.t
+    v = res["vehicle.v"]
+    error_kmh = (np.asarray(cycle.speed_at(t)) - v) * 3.6
+    distance = float(res["vehicle.s"][-1] - res["vehicle.s"][0])
+    fuel_kg = _integral(t, res["engine.fuel_rate"])
+    accel = res["vehicle.a"]
+    keep = np.diff(t) > 1e-9
+    jerk = np.diff(accel)[keep] / np.diff(t)[keep]
+    shifts = sum(1 for e in res.events if e.path == "gearbox.gear")
+    litres = fuel_kg / FUEL_DENSITY
+    return CycleKpis(
+        cycle=cycle.name,
+        distance_km=distance / 1e3,
+        fuel_g=fuel_kg * 1e3,
+        fuel_l_per_100km=litres / (distance / 1e5) if distance > 1.0 else float("nan"),
+        speed_rms_error_kmh=float(np.sqrt(np.mean(error_kmh**2))),
+        speed_max_error_kmh=float(np.max(np.abs(error_kmh))),
+        within_2kmh_fraction=float(np.mean(np.abs(error_kmh) <= 2.0)),
+        shifts=shifts,
+        jerk_rms_m_s3=float(np.sqrt(np.mean(jerk**2))) if jerk.size else 0.0,
+        energy_balance_residual=res.energy_balance().residual,
+        wall_time_s=res.wall_time_s,
+        real_time_factor=res.real_time_factor,
+    )

@@ -1,0 +1,177 @@
+"""Drive-cycle runs of the powertrain: initial state, closed loop, KPIs, plots."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ptctrl.controllers import BaselineController
+from ptctrl.cycles import DriveCycle
+from ptctrl.linearize import find_operating_point
+from ptctrl.plant import Plant
+from ptctrl.powertrain.builder import build_powertrain, default_parameters
+from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
+from ptctrl.sim import ClosedLoopResult, Controller, SolverOptions, simulate_closed_loop
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["CycleRun", "baseline_controller", "run_cycle", "standstill_state"]
+
+#: Inputs held at these values when nobody sets them.
+ROAD = {"vehicle.grade": 0.0, "vehicle.wind": 0.0}
+
+#: Modes at a standstill with the engine idling in first gear.
+STANDSTILL_MODES = {
+    "gearbox.gear": "1",
+    "gearbox.phase": "engaged",
+    "brake.state": "stuck",
+    "converter.stator": "locked",
+}
+
+
+def standstill_state(
+    plant: Plant, params: Mapping[str, float], *, grade: float = 0.0
+) -> tuple[dict[str, float], dict[str, str]]:
+    """Steady idle at rest in first gear, brake held: ``(x0, modes)`` for a run.
+
+    The engine idles against the converter at stall; distance and height are held at 0.
+    """
+    dae = plant.dae(STANDSTILL_MODES)
+    fix = {n: 0.0 for n in ("vehicle.s", "vehicle.h")}
+    inputs = {
+        "engine.throttle": 0.0,
+        "brake.command": 0.6,
+        "engine.spark_advance": 0.0,
+        "engine.phi": 1.0,
+        "engine.egr_area": 0.0,
+        "vehicle.grade": grade,
+        "vehicle.wind": 0.0,
+    }
+    if "converter.lockup_capacity" in dae.u_names:
+        inputs["converter.lockup_capacity"] = 0.0
+    fix |= {n: inputs[n] for n in dae.u_names}
+    steady = [n for n in dae.x_names if n not in ("vehicle.s", "vehicle.h")]
+    guess = {
+        "engine.w": 80.0,
+        "converter.Q": 0.02,
+        "engine.p_m": 3.0e4,
+        "engine.T_m": 293.0,
+        "engine.p_exh": 1.02e5,
+    }
+    op = find_operating_point(
+        plant,
+        params,
+        modes=STANDSTILL_MODES,
+        fix=fix,
+        guess={k: v for k, v in guess.items() if k in dae.x_names},
+        steady=steady,
+    )
+    full = dict(
+        zip(plant.state_names, np.array(dae.expand(op.x_vector, op.p)).ravel(), strict=True)
+    )
+    return full, dict(STANDSTILL_MODES)
+
+
+def baseline_controller(cycle: DriveCycle, params: Mapping[str, float]) -> BaselineController:
+    """Driver + Table 3.3 schedule tuned from the vehicle parameters."""
+    m = float(params.get("vehicle.m", 1417.0))
+    g = float(params.get("vehicle.g", 9.81))
+    c_r = float(params.get("vehicle.c_r", 0.012))
+    f2 = (
+        0.5
+        * float(params.get("vehicle.c_d", 0.35))
+        * float(params.get("vehicle.A_front", 2.58))
+        * 1.2
+    )
+    return BaselineController(cycle, mass=m, road_load=(c_r * m * g, f2))
+
+
+@dataclass(frozen=True)
+class CycleRun:
+    """A drive-cycle run: the closed-loop trajectory, its cycle and KPIs."""
+
+    cycle: DriveCycle
+    run: ClosedLoopResult
+    kpis: CycleKpis
+
+    def plot(self) -> Figure:
+        """Speed vs reference, gear, pedals, engine speed, fuel rate (no recomputation)."""
+        import matplotlib.pyplot as plt
+
+        res = self.run.result
+        t = res.t
+        fig, ax = plt.subplots(5, 1, sharex=True, figsize=(9, 10))
+        ax[0].plot(self.cycle.time, self.cycle.speed_kmh, "k--", lw=1, label="cycle")
+        ax[0].plot(t, res["vehicle.v"] * 3.6, lw=1.2, label="vehicle")
+        ax[0].set_ylabel("speed [km/h]")
+        ax[0].legend(loc="upper right")
+        ax[1].step(t, res.mode("gearbox.gear"), where="post")
+        ax[1].set_ylabel("gear")
+        ax[2].plot(t, res["engine.throttle"], label="throttle")
+        ax[2].plot(t, res["brake.command"], label="brake")
+        ax[2].set_ylabel("pedal [1]")
+        ax[2].legend(loc="upper right")
+        ax[3].plot(t, res["engine.w"] * 30 / np.pi)
+        ax[3].set_ylabel("engine [rpm]")
+        ax[4].plot(t, res["engine.fuel_rate"] * 1e3)
+        ax[4].set_ylabel("fuel [g/s]")
+        ax[4].set_xlabel("time [s]")
+        for a in ax:
+            a.grid(True, alpha=0.3)
+        fig.suptitle(
+            f"{self.cycle.name}: {self.kpis.fuel_l_per_100km:.2f} L/100 km, "
+            f"speed RMS error {self.kpis.speed_rms_error_kmh:.2f} km/h"
+        )
+        fig.tight_layout()
+        return fig
+
+
+def run_cycle(
+    cycle: DriveCycle,
+    *,
+    params: Mapping[str, float] | None = None,
+    engine: str = "mvem",
+    controller: Controller | None = None,
+    plant: Plant | None = None,
+    dt: float = 0.05,
+    options: SolverOptions | None = None,
+) -> CycleRun:
+    """Drive ``cycle`` from a standstill with the baseline (or a given) controller.
+
+    Parameters
+    ----------
+    cycle
+        Reference trace.
+    params
+        Overrides of the default sedan parameters (by path).
+    engine
+        Engine variant of :func:`build_powertrain`.
+    controller
+        Any :class:`~ptctrl.sim.Controller`; default the rule-based baseline.
+    plant
+        A pre-built plant (reuse its compiled functions across runs).
+    dt
+        Controller sample period [s].
+    options
+        Integrator settings (default rtol 1e-6, which the KPIs tolerate).
+    """
+    values = default_parameters(engine, params)
+    plant = plant or build_powertrain(engine)
+    x0, modes = standstill_state(plant, values)
+    controller = controller or baseline_controller(cycle, values)
+    run = simulate_closed_loop(
+        plant,
+        controller,
+        cycle.duration,
+        params=values,
+        dt=dt,
+        inputs=ROAD,
+        x0=x0,
+        modes=modes,
+        options=options or SolverOptions(rtol=1e-6, atol=1e-8),
+    )
+    return CycleRun(cycle, run, cycle_kpis(run, cycle))
