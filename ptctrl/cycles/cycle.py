@@ -94,7 +94,8 @@ def _validate(name: str, t: np.ndarray, v: np.ndarray) -> None:
     if bad.size:
         i = bad[0]
         raise CycleError(
-            f"cycle '{name}': time must increase; sample {i + 2} has {t[i + 1]:g} s after {t[i]:g} s"
+            f"cycle '{name}': time must increase; sample {i + 2} has {t[i + 1]:g} s "
+            f"after {t[i]:g} s"
         )
     bad = np.where(~np.isfinite(v))[0]
     if bad.size:

@@ -6,7 +6,7 @@ import pytest
 from ptctrl.errors import CycleError, ParameterError
 from ptctrl.plant import PlantBuilder
 from ptctrl.plant.driveline import AutomaticGearbox, DiscBrake, Tire, Vehicle
-from ptctrl.plant.library import Fixed, Inertia, TorqueSource
+from ptctrl.plant.library import Inertia, TorqueSource
 from ptctrl.sim import SolverOptions, simulate
 
 TIGHT = SolverOptions(rtol=1e-10, atol=1e-12)
@@ -59,7 +59,8 @@ def test_upshift_slips_then_locks_without_a_speed_jump():
     w_in = res["J_in.w"]
     assert np.max(np.abs(np.diff(w_in))) < 5.0  # 1 ms steps: continuous, no jump
     lock = [e for e in res.events if e.path == "gearbox.phase" and e.after == "engaged"]
-    assert len(lock) == 1 and lock[0].t > 0.2
+    assert len(lock) == 1
+    assert lock[0].t > 0.2
     after = res.t > lock[0].t + 1e-6
     np.testing.assert_allclose(w_in[after], 1.6 * res["J_out.w"][after], rtol=1e-9)
     # during the slip the output receives eff · capacity
