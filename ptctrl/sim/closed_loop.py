@@ -142,7 +142,7 @@ def simulate_closed_loop(
         raise SimulationError(f"controller measures unknown signals {missing}")
     set_by_controller: set[str] = set()
 
-    t_rec, rows, mode_rec, energy, parts = [], [], [], [], []
+    t_rec, rows, mode_rec, energy, parts, integrals = [], [], [], [], [], []
     actions: list[Action] = []
     step_times: list[float] = []
     n_steps = int(np.ceil(t_final / dt - 1e-9))
@@ -179,6 +179,7 @@ def simulate_closed_loop(
         e = sim.energy_by_component()
         parts.append(e)
         energy.append(e.sum(axis=1))
+        integrals.append(sim.energy_integral.copy())
         if k < n_steps:
             sim.advance(min((k + 1) * dt, t_final))
     wall = time.perf_counter() - wall0
@@ -193,5 +194,6 @@ def simulate_closed_loop(
         wall_time_s=wall,
         energy_components=dae.energy_names,
         energy_by_component=np.stack(parts),
+        energy_integral=np.stack(integrals),
     )
     return ClosedLoopResult(result, tuple(actions), np.array(step_times))

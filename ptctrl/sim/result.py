@@ -52,8 +52,12 @@ class EnergyBalance:
         if e is None or not len(res.t):
             raise ValueError("the result carries no per-component energy")
         stored = e[:, 0, :] + e[:, 1, :]
-        supplied = _integral(res.t, e[:, 3, :])
-        dissipated = _integral(res.t, e[:, 2, :])
+        if res.energy_integral is not None:
+            dissipated = res.energy_integral[-1, 0] - res.energy_integral[0, 0]
+            supplied = res.energy_integral[-1, 1] - res.energy_integral[0, 1]
+        else:
+            supplied = _integral(res.t, e[:, 3, :])
+            dissipated = _integral(res.t, e[:, 2, :])
         change = stored[-1] - stored[0]
         scale = max(
             float(np.sum(np.abs(supplied))),
@@ -95,6 +99,9 @@ class SimulationResult:
         power [W], as declared by the components.
     energy_by_component
         Array (len(t), 4, len(energy_components)): the same per component.
+    energy_integral
+        Array (len(t), 2, len(energy_components)): dissipated and supplied energy [J]
+        since the start, integrated exactly by the integrator (quadratures).
     """
 
     t: np.ndarray
@@ -106,6 +113,7 @@ class SimulationResult:
     wall_time_s: float = 0.0
     energy_components: tuple[str, ...] = ()
     energy_by_component: np.ndarray | None = field(default=None, repr=False)
+    energy_integral: np.ndarray | None = field(default=None, repr=False)
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:

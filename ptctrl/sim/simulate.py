@@ -97,6 +97,7 @@ def simulate(
     mode_rec: list[dict[str, str]] = []
     energy: list[np.ndarray] = []
     energy_parts: list[np.ndarray] = []
+    integrals: list[np.ndarray] = []
 
     def record() -> None:
         t_rec.append(sim.t)
@@ -104,6 +105,7 @@ def simulate(
         mode_rec.append(dict(sim.modes))
         parts = sim.energy_by_component()
         energy_parts.append(parts)
+        integrals.append(sim.energy_integral.copy())
         energy.append(parts.sum(axis=1))
 
     record()
@@ -138,4 +140,5 @@ def simulate(
         wall_time_s=wall,
         energy_components=sim.tools().dae.energy_names,
         energy_by_component=np.stack(energy_parts),
+        energy_integral=np.stack(integrals),
     )

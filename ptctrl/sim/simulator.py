@@ -103,6 +103,9 @@ class Simulator:
         self.z = np.zeros(0)
         self.u = np.zeros(len(plant.input_names))
         self.events: list[Event] = []
+        #: (2, n_components): dissipated and supplied energy [J] since reset, exact
+        self.energy_integral = np.zeros((2, 0))
+        self._last_quadrature = np.zeros((2, 0))
 
     # -- per-mode compiled functions ---------------------------------------------------
     def tools(self, modes: Mapping[str, str] | None = None) -> _ModeTools:
@@ -115,7 +118,17 @@ class Simulator:
     def _make_tools(self, dae: ModeDae) -> _ModeTools:
         h = ca.SX.sym("h")
         pv = ca.vertcat(dae.u, dae.p, h)
-        scaled = {"x": dae.x, "z": dae.z, "p": pv, "ode": h * dae.ode_expr, "alg": dae.alg_expr}
+        n_comp = len(dae.energy_names)
+        flows = ca.reshape(dae.energy_component_expr, 4, n_comp)[2:4, :] if n_comp else ca.SX(2, 0)
+        # exact energy bookkeeping: dissipated and supplied energy per component as quadratures
+        scaled = {
+            "x": dae.x,
+            "z": dae.z,
+            "p": pv,
+            "ode": h * dae.ode_expr,
+            "alg": dae.alg_expr,
+            "quad": h * ca.reshape(flows, 2 * n_comp, 1),
+        }
         opts = {
             "abstol": self.options.atol,
             "reltol": self.options.rtol,
@@ -199,6 +212,7 @@ class Simulator:
         self.events = []
         x_full = self.plant.full_state(x0)
         self._enter(x_full, cause="initial")
+        self.energy_integral = np.zeros((2, len(self.tools().dae.energy_names)))
 
     def set_inputs(self, u: np.ndarray) -> None:
         """Change the (held) inputs at the current time and re-check the modes."""
@@ -268,8 +282,17 @@ class Simulator:
 
     # -- time stepping ---------------------------------------------------------------------
     def _integrate(self, tools: _ModeTools, h: float) -> tuple[np.ndarray, np.ndarray]:
+        x1, z1, q = self._integrate_with_energy(tools, h)
+        self._last_quadrature = q
+        return x1, z1
+
+    def _integrate_with_energy(
+        self, tools: _ModeTools, h: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n_comp = len(tools.dae.energy_names)
         if tools.integrator is None or h <= 0.0:
-            return self.x.copy(), self.z.copy()
+            flows = self.energy_by_component()[2:4, :] * max(h, 0.0)
+            return self.x.copy(), self.z.copy(), flows
         try:
             out = tools.integrator(x0=self.x, z0=self.z, p=np.concatenate([self.u, self.p, [h]]))
         except RuntimeError as exc:
@@ -280,12 +303,13 @@ class Simulator:
             ) from None
         x1 = np.array(out["xf"]).ravel()
         z1 = np.array(out["zf"]).ravel()
+        q = np.array(out["qf"]).reshape((2, n_comp), order="F")
         if not np.all(np.isfinite(x1)):
             raise SimulationError(
                 f"state became non-finite after t = {self.t:.9g} s in mode {self.modes}; "
                 f"state at start {self.state_dict()}"
             )
-        return x1, z1
+        return x1, z1, q
 
     def advance(self, t_end: float) -> None:
         """Integrate to ``t_end`` with the current inputs, handling every event on the way."""
@@ -296,10 +320,12 @@ class Simulator:
             x1, z1 = self._integrate(tools, H)
             crossing = self._crossings(tools, x1, z1)
             if not crossing:
+                self.energy_integral += self._last_quadrature
                 self.t, self.x, self.z = t_end, x1, z1
                 return
             h_star = min(self._locate(tools, i, H) for i in crossing)
             x_s, z_s = self._integrate(tools, h_star)
+            self.energy_integral += self._last_quadrature
             self.t, self.x, self.z = self.t + h_star, x_s, z_s
             self._enter(self.full_state(), cause="guard")
             n_events += 1
