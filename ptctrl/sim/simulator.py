@@ -71,6 +71,9 @@ class _ModeTools:
     signals: ca.Function
     energy: ca.Function
     z_solver: ca.Function | None
+    observe: ca.Function | None = None
+    n_signals: int = 0
+    n_guards: int = 0
     cache: dict[str, object] = field(default_factory=dict)
 
 
@@ -106,6 +109,7 @@ class Simulator:
         #: (2, n_components): dissipated and supplied energy [J] since reset, exact
         self.energy_integral = np.zeros((2, 0))
         self._last_quadrature = np.zeros((2, 0))
+        self._obs: np.ndarray | None = None
 
     # -- per-mode compiled functions ---------------------------------------------------
     def tools(self, modes: Mapping[str, str] | None = None) -> _ModeTools:
@@ -153,6 +157,8 @@ class Simulator:
         if dae.z.numel():
             res = ca.Function("alg_res", [dae.z, ca.vertcat(dae.x, dae.u, dae.p)], [dae.alg_expr])
             z_solver = ca.rootfinder("z_solve", "newton", res, {"error_on_fail": False})
+        # one call gives everything the stepping loop reads: signals, energy, guards
+        observed = ca.vertcat(dae.signal_expr, dae.energy_component_expr, g, rate)
         return _ModeTools(
             dae=dae,
             integrator=integrator,  # type: ignore[arg-type]
@@ -161,6 +167,9 @@ class Simulator:
             signals=dae.signals,
             energy=dae.energy,
             z_solver=z_solver,
+            observe=ca.Function("observe", args, [observed], names, ["o"]),
+            n_signals=len(dae.signal_names),
+            n_guards=g.numel(),
         )
 
     # -- state handling --------------------------------------------------------------------
@@ -223,6 +232,7 @@ class Simulator:
         self.u = u
         if not changed:
             return
+        self._obs = None
         tools = self.tools()
         if tools.z_solver is not None:
             self.z = self._solve_z(tools, self.x, self.z)
@@ -249,6 +259,7 @@ class Simulator:
             tools = self.tools()
             self.x = self.plant.project_state(x_full, tools.dae, self.p)
             self.z = self._solve_z(tools, self.x, z_guess)
+            self._obs = None
             x_full = np.array(tools.dae.expand(self.x, self.p)).ravel()
             switches = self._violated(tools)
             if not switches:
@@ -266,13 +277,25 @@ class Simulator:
             f"more than {self.options.max_event_iterations} mode switches at t = {self.t:.9g} s"
         )
 
+    def observation(self) -> np.ndarray:
+        """Signals, per-component energy, guards and guard rates at the current point
+        (one compiled call, cached until the state, inputs or modes change)."""
+        if self._obs is None:
+            tools = self.tools()
+            self._obs = tools.observe(self.x, self.z, self.u, self.p).full().ravel()
+        return self._obs
+
+    def _guards_now(self, tools: _ModeTools) -> tuple[np.ndarray, np.ndarray]:
+        obs = self.observation()
+        start = tools.n_signals + 4 * len(tools.dae.energy_names)
+        n = tools.n_guards
+        return obs[start : start + n], obs[start + n : start + 2 * n]
+
     def _violated(self, tools: _ModeTools) -> dict[str, str]:
         info = tools.dae.guard_info
         if not info:
             return {}
-        args = (self.x, self.z, self.u, self.p)
-        g = np.array(tools.guards(*args)).ravel()
-        rate = np.array(tools.guard_rate(*args)).ravel()
+        g, rate = self._guards_now(tools)
         tol = self.options.guard_tol
         out: dict[str, str] = {}
         for i, (comp, mode, target) in enumerate(info):
@@ -318,15 +341,18 @@ class Simulator:
             tools = self.tools()
             H = t_end - self.t
             x1, z1 = self._integrate(tools, H)
-            crossing = self._crossings(tools, x1, z1)
+            obs_end = tools.observe(x1, z1, self.u, self.p).full().ravel()
+            crossing = self._crossings(tools, obs_end)
             if not crossing:
                 self.energy_integral += self._last_quadrature
                 self.t, self.x, self.z = t_end, x1, z1
+                self._obs = obs_end
                 return
             h_star = min(self._locate(tools, i, H) for i in crossing)
             x_s, z_s = self._integrate(tools, h_star)
             self.energy_integral += self._last_quadrature
             self.t, self.x, self.z = self.t + h_star, x_s, z_s
+            self._obs = None
             self._enter(self.full_state(), cause="guard")
             n_events += 1
             if n_events > 1000:
@@ -335,10 +361,11 @@ class Simulator:
                     f"at t = {self.t:.9g} s in mode {self.modes}"
                 )
 
-    def _crossings(self, tools: _ModeTools, x1: np.ndarray, z1: np.ndarray) -> list[int]:
+    def _crossings(self, tools: _ModeTools, obs_end: np.ndarray) -> list[int]:
         if not tools.dae.guard_info:
             return []
-        g1 = np.array(tools.guards(x1, z1, self.u, self.p)).ravel()
+        start = tools.n_signals + 4 * len(tools.dae.energy_names)
+        g1 = obs_end[start : start + tools.n_guards]
         return [i for i in range(len(g1)) if g1[i] < -self.options.guard_tol]
 
     def _locate(self, tools: _ModeTools, i: int, H: float) -> float:
@@ -381,8 +408,7 @@ class Simulator:
     # -- observation ---------------------------------------------------------------------------
     def signals(self) -> np.ndarray:
         """Every named signal at the current time."""
-        tools = self.tools()
-        return np.array(tools.signals(self.x, self.z, self.u, self.p)).ravel()
+        return self.observation()[: self.tools().n_signals]
 
     def energy(self) -> np.ndarray:
         """[kinetic J, potential J, dissipated W, supplied W] at the current time."""
@@ -391,5 +417,7 @@ class Simulator:
 
     def energy_by_component(self) -> np.ndarray:
         """(4, n_components): the same four quantities per component."""
-        fn = self.tools().dae.energy_by_component
-        return np.array(fn(self.x, self.z, self.u, self.p))
+        tools = self.tools()
+        n = len(tools.dae.energy_names)
+        flat = self.observation()[tools.n_signals : tools.n_signals + 4 * n]
+        return flat.reshape((4, n), order="F")

@@ -45,6 +45,9 @@ class AutomaticGearbox(Component):
     efficiency_2 = Parameter("1", default=0.94, positive=True, upper=1.0, doc="gear 2 efficiency")
     efficiency_3 = Parameter("1", default=1.0, positive=True, upper=1.0, doc="gear 3 efficiency")
     efficiency_4 = Parameter("1", default=0.98, positive=True, upper=1.0, doc="gear 4 efficiency")
+    power_band = Parameter(
+        "W", default=1.0, positive=True, doc="power-flow hysteresis (no chattering at standstill)"
+    )
     shift_capacity = Parameter(
         "N*m",
         default=250.0,
@@ -85,10 +88,10 @@ class AutomaticGearbox(Component):
             eq.rigid(a.w, b.w, n)
             if eq.modes["power_flow"] == "forward":
                 eq.add(b.tau + eff * n * a.tau)
-                eq.guard(a.tau * a.w, "power_flow", "reverse")
+                eq.guard(a.tau * a.w + self.power_band, "power_flow", "reverse")
             else:
                 eq.add(a.tau + eff * b.tau / n)
-                eq.guard(b.tau * b.w, "power_flow", "forward")
+                eq.guard(b.tau * b.w + self.power_band, "power_flow", "forward")
         else:
             cap = self.shift_capacity
             slip = a.w / n - b.w

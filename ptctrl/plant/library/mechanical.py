@@ -52,7 +52,9 @@ class IdealGear(Component):
     Power flowing from ``flange_a`` to ``flange_b`` (mode ``forward``) leaves
     ``efficiency_forward`` of it at ``flange_b``: ``τ_b = -η_f · ratio · τ_a``; power
     flowing back (mode ``reverse``) gives ``τ_a = -η_r · τ_b / ratio``. The mode follows
-    the sign of the power entering at ``flange_a`` (guarded, so it switches as an event).
+    the sign of the power entering at ``flange_a`` (guarded, so it switches as an event)
+    with a hysteresis of ``power_band``: at a standstill the power is zero in both
+    directions and the mode must not chatter.
     With both efficiencies 1 the gear is lossless in either mode.
     """
 
@@ -73,6 +75,12 @@ class IdealGear(Component):
         positive=True,
         doc="efficiency for power flowing b -> a",
     )
+    power_band = Parameter(
+        "W",
+        default=1.0,
+        positive=True,
+        doc="power-flow hysteresis: switch once the power reverses by more",
+    )
     modes_declared = (Mode("power_flow", ("forward", "reverse"), "forward"),)
 
     def __init__(self, name: str) -> None:
@@ -85,10 +93,10 @@ class IdealGear(Component):
         eq.rigid(a.w, b.w, self.ratio)
         if eq.modes["power_flow"] == "forward":
             eq.add(b.tau + self.efficiency_forward * self.ratio * a.tau)
-            eq.guard(a.tau * a.w, "power_flow", "reverse")
+            eq.guard(a.tau * a.w + self.power_band, "power_flow", "reverse")
         else:
             eq.add(a.tau + self.efficiency_reverse * b.tau / self.ratio)
-            eq.guard(b.tau * b.w, "power_flow", "forward")
+            eq.guard(b.tau * b.w + self.power_band, "power_flow", "forward")
         eq.energy(dissipated=a.tau * a.w + b.tau * b.w)
 
 
