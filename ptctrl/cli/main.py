@@ -13,13 +13,13 @@ import sys
 from collections.abc import Sequence
 
 import ptctrl
-from ptctrl.cli import demo, params, study
+from ptctrl.cli import demo, params, report, study, tc
 from ptctrl.errors import PtctrlError
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Command modules, each exposing ``register(subparsers)``.
-COMMANDS = (demo, params, study)
+COMMANDS = (demo, params, study, tc, report)
 
 EPILOG = """\
 exit codes:
