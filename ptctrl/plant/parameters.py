@@ -58,6 +58,7 @@ COMPONENT_PACKAGES = (
     "ptctrl.plant.library",
     "ptctrl.plant.converter",
     "ptctrl.plant.driveline",
+    "ptctrl.plant.engine",
 )
 
 #: Key of a component table that names the component class instead of a parameter.
