@@ -2,6 +2,7 @@
 
 from ptctrl.controllers.baseline import BaselineController, EngineCalibration
 from ptctrl.controllers.driver import Driver, DriverGains
+from ptctrl.controllers.open_loop import PedalProfile
 from ptctrl.controllers.shift_schedule import LockupSchedule, ShiftSchedule
 
 __all__ = [
@@ -10,5 +11,6 @@ __all__ = [
     "DriverGains",
     "EngineCalibration",
     "LockupSchedule",
+    "PedalProfile",
     "ShiftSchedule",
 ]

@@ -15,21 +15,41 @@ __all__ = ["BaselineController", "EngineCalibration"]
 
 @dataclass(frozen=True)
 class EngineCalibration:
-    """Fixed engine-control settings of the baseline ECU.
+    """Engine-control settings of the baseline ECU.
 
     Attributes
     ----------
-    spark_advance
-        Spark advance [rad BTDC].
+    spark_offset
+        Spark advance relative to the engine's MBT timing [rad] (0: MBT; the ECU reads
+        ``engine.spark_mbt`` every sample).
     phi
-        Equivalence ratio [1].
+        Equivalence ratio at part load [1].
+    phi_full_load
+        Equivalence ratio above ``full_load_throttle`` (full-load enrichment) [1].
+    full_load_throttle
+        Throttle [1] above which the engine runs at ``phi_full_load``.
     egr_area
         EGR valve area [m²].
     """
 
-    spark_advance: float = 0.0
+    spark_offset: float = 0.0
     phi: float = 1.0
+    phi_full_load: float = 1.1
+    full_load_throttle: float = 0.95
     egr_area: float = 0.0
+
+    #: Signals the ECU needs.
+    measurements = ("engine.spark_mbt",)
+
+    def engine_inputs(self, throttle: float, y: Mapping[str, float]) -> dict[str, float]:
+        """Engine inputs for ``throttle`` given the measurements ``y``."""
+        phi = self.phi_full_load if throttle > self.full_load_throttle else self.phi
+        return {
+            "engine.throttle": throttle,
+            "engine.spark_advance": y["engine.spark_mbt"] + self.spark_offset,
+            "engine.phi": phi,
+            "engine.egr_area": self.egr_area,
+        }
 
 
 @dataclass
@@ -47,7 +67,7 @@ class BaselineController:
     shift: ShiftSchedule = field(default_factory=ShiftSchedule)
     lockup: LockupSchedule | None = field(default_factory=LockupSchedule)
     calibration: EngineCalibration = field(default_factory=EngineCalibration)
-    measurements: tuple[str, ...] = ("vehicle.v",)
+    measurements: tuple[str, ...] = ("vehicle.v", *EngineCalibration.measurements)
 
     def __post_init__(self) -> None:
         self.driver = Driver(self.cycle, self.mass, self.road_load, self.gains)
@@ -63,13 +83,7 @@ class BaselineController:
     def step(self, t: float, y: Mapping[str, float]) -> Action:
         v = y["vehicle.v"]
         throttle, brake = self.driver.pedals(t, v)
-        inputs = {
-            "engine.throttle": throttle,
-            "brake.command": brake,
-            "engine.spark_advance": self.calibration.spark_advance,
-            "engine.phi": self.calibration.phi,
-            "engine.egr_area": self.calibration.egr_area,
-        }
+        inputs = {"brake.command": brake, **self.calibration.engine_inputs(throttle, y)}
         modes: dict[str, str] = {}
         previous = self.shift.gear
         gear = self.shift.update(t, v)

@@ -45,7 +45,7 @@ def standstill_state(
     inputs = {
         "engine.throttle": 0.0,
         "brake.command": 0.6,
-        "engine.spark_advance": 0.0,
+        "engine.spark_advance": 0.42,
         "engine.phi": 1.0,
         "engine.egr_area": 0.0,
         "vehicle.grade": grade,
@@ -69,6 +69,7 @@ def standstill_state(
         fix=fix,
         guess={k: v for k, v in guess.items() if k in dae.x_names},
         steady=steady,
+        tol=1e-6,  # residuals are in Pa/s and rad/s²
     )
     full = dict(
         zip(plant.state_names, np.array(dae.expand(op.x_vector, op.p)).ravel(), strict=True)

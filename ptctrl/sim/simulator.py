@@ -237,7 +237,7 @@ class Simulator:
         if tools.z_solver is not None:
             self.z = self._solve_z(tools, self.x, self.z)
         if self._violated(tools):
-            self._enter(self.full_state(), cause="input change")
+            self._enter(self.full_state(), cause="input change", in_mode=True)
 
     def command_modes(self, modes: Mapping[str, str], cause: str = "command") -> None:
         """Set commanded mode variables (e.g. a gear) at the current time."""
@@ -251,14 +251,21 @@ class Simulator:
         self.modes = new
         self._enter(x_full, cause=cause)
 
-    def _enter(self, x_full: np.ndarray, cause: str) -> None:
-        """Project ``x_full`` into the current modes and iterate until consistent."""
+    def _enter(self, x_full: np.ndarray, cause: str, *, in_mode: bool = False) -> None:
+        """Project ``x_full`` into the current modes and iterate until consistent.
+
+        ``in_mode``: ``self.x`` already belongs to the current modes (a guard was reached
+        or an input changed); it is kept bit for bit until a mode actually switches, since
+        even a round-off change of the state can move a guard back across zero.
+        """
         visited: list[dict[str, str]] = []
         z_guess = self.z
         for _ in range(self.options.max_event_iterations):
             tools = self.tools()
-            self.x = self.plant.project_state(x_full, tools.dae, self.p)
-            self.z = self._solve_z(tools, self.x, z_guess)
+            if not in_mode:
+                self.x = self.plant.project_state(x_full, tools.dae, self.p)
+                self.z = self._solve_z(tools, self.x, z_guess)
+            in_mode = False
             self._obs = None
             x_full = np.array(tools.dae.expand(self.x, self.p)).ravel()
             switches = self._violated(tools)
@@ -353,7 +360,7 @@ class Simulator:
             self.energy_integral += self._last_quadrature
             self.t, self.x, self.z = self.t + h_star, x_s, z_s
             self._obs = None
-            self._enter(self.full_state(), cause="guard")
+            self._enter(self.full_state(), cause="guard", in_mode=True)
             n_events += 1
             if n_events > 1000:
                 raise SimulationError(
