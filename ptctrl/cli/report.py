@@ -1,0 +1,95 @@
+"""``ptctrl report damping``: the torque converter damping report (thesis §3.3)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ptctrl.cli.common import add_parameter_options, parameter_overrides
+
+__all__ = ["register"]
+
+EXAMPLE = """\
+examples:
+  ptctrl report damping --out out/damping
+  ptctrl report damping --quick --J0 I_p+I_t --out /tmp/damping
+  ptctrl report damping --params converter.toml --set converter.A=0.0105 --out /tmp/d
+
+--J0 takes a number [kg*m^2] or 'I_p+I_s+I_t' (the default, the thesis text) or
+'I_p+I_t' (what the published gains fit). The folder gets index.html (self-contained)
+and damping.json.
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "report",
+        help="write analysis reports (damping)",
+        description="Write analysis reports.",
+        epilog=EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(metavar="REPORT", required=True)
+    damping = sub.add_parser(
+        "damping",
+        help="converter damping characteristics in its three regimes (thesis §3.3)",
+        description=(
+            "Trim the converter at the multiplication, coupling and reverse-flow points, "
+            "linearize it exactly, write the normalised transfer functions, their poles, zeros "
+            "and gain diagrams, and validate them against the nonlinear hybrid converter "
+            "(1 % torque steps and 10 N·m sine sweeps)."
+        ),
+        epilog=EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    damping.add_argument("--out", type=Path, required=True, help="output folder")
+    damping.add_argument(
+        "--J0",
+        dest="j0",
+        default=None,
+        metavar="VALUE",
+        help="normalisation inertia: a number [kg*m^2], 'I_p+I_s+I_t' (default) or 'I_p+I_t'",
+    )
+    damping.add_argument(
+        "--quick", action="store_true", help="reduced sweep frequencies (0.5, 5, 50 Hz)"
+    )
+    damping.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_parameter_options(damping)
+    damping.set_defaults(func=_damping)
+
+
+def _j0(text: str | None) -> float | str | None:
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _damping(args: argparse.Namespace) -> int:
+    from ptctrl.analysis.converter_damping import converter_damping
+    from ptctrl.reports.damping_report import write_damping_report
+
+    params = parameter_overrides(args)
+    analysis = converter_damping(params or None, J0=_j0(args.j0), quick=args.quick)
+    path = write_damping_report(analysis, args.out)
+    summary = {
+        "index": str(path),
+        "json": str(path.parent / "damping.json"),
+        "normalisation_inertia": analysis.normalisation_inertia,
+        "normalisation": analysis.normalisation_label,
+        "max_step_error": analysis.max_step_error(),
+        "max_sweep_difference_db": analysis.max_sweep_difference_db(),
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"wrote {path} and damping.json")
+        print(
+            f"J0 = {analysis.normalisation_label} = {analysis.normalisation_inertia:.4g} kg*m^2; "
+            f"largest step error {100 * summary['max_step_error']:.2f} %; largest sweep "
+            f"difference {summary['max_sweep_difference_db']:.3f} dB"
+        )
+    return 0
