@@ -18,6 +18,7 @@ import numpy as np
 from ptctrl.errors import SimulationError
 from ptctrl.plant.plant import Plant
 from ptctrl.sim.inputs import SignalLike, as_signal
+from ptctrl.sim.recorder import Recorder
 from ptctrl.sim.result import SimulationResult
 from ptctrl.sim.simulator import Simulator, SolverOptions
 
@@ -135,21 +136,19 @@ def simulate_closed_loop(
     wall0 = time.perf_counter()
     sim.reset(0.0, x0, modes)
     controller.reset(0.0)
-    signal_names = sim.tools().dae.signal_names
-    picks = [signal_names.index(n) if n in signal_names else -1 for n in controller.measurements]
-    missing = [n for n, i in zip(controller.measurements, picks, strict=True) if i < 0]
+    measured = tuple(controller.measurements)
+    missing = [n for n in measured if n not in sim.tools().dae.signal_names]
     if missing:
         raise SimulationError(f"controller measures unknown signals {missing}")
     set_by_controller: set[str] = set()
 
-    t_rec, rows, mode_rec, energy, parts, integrals = [], [], [], [], [], []
+    recorder = Recorder(sim)
     actions: list[Action] = []
     step_times: list[float] = []
     n_steps = int(np.ceil(t_final / dt - 1e-9))
     for k in range(n_steps + 1):
         t = min(k * dt, t_final)
-        signals = sim.signals()
-        y = {n: float(signals[i]) for n, i in zip(controller.measurements, picks, strict=True)}
+        y = dict(zip(measured, map(float, sim.measure(measured)), strict=True))
         c0 = time.perf_counter()
         action = controller.step(t, y)
         step_times.append(time.perf_counter() - c0)
@@ -173,27 +172,9 @@ def simulate_closed_loop(
                     f"inputs {unset} are set neither by the controller nor as exogenous inputs"
                 )
         sim.set_inputs(u)
-        t_rec.append(sim.t)
-        rows.append(sim.signals())
-        mode_rec.append(dict(sim.modes))
-        e = sim.energy_by_component()
-        parts.append(e)
-        energy.append(e.sum(axis=1))
-        integrals.append(sim.energy_integral.copy())
+        recorder.sample()
         if k < n_steps:
             sim.advance(min((k + 1) * dt, t_final))
     wall = time.perf_counter() - wall0
-    dae = sim.tools().dae
-    result = SimulationResult(
-        t=np.array(t_rec),
-        names=dae.signal_names,
-        values=np.vstack(rows),
-        modes=tuple(mode_rec),
-        events=tuple(sim.events),
-        energy=np.vstack(energy),
-        wall_time_s=wall,
-        energy_components=dae.energy_names,
-        energy_by_component=np.stack(parts),
-        energy_integral=np.stack(integrals),
-    )
+    result = recorder.result(wall)
     return ClosedLoopResult(result, tuple(actions), np.array(step_times))

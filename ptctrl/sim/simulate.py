@@ -10,6 +10,7 @@ import numpy as np
 from ptctrl.errors import SimulationError
 from ptctrl.plant.plant import Plant
 from ptctrl.sim.inputs import SignalLike, as_signal, input_vector
+from ptctrl.sim.recorder import Recorder
 from ptctrl.sim.result import SimulationResult
 from ptctrl.sim.simulator import Simulator, SolverOptions
 
@@ -92,53 +93,21 @@ def simulate(
         sim.command_modes(m, cause="schedule")
     schedule = [e for e in schedule if e[0] > 0.0]
 
-    t_rec: list[float] = []
-    rows: list[np.ndarray] = []
-    mode_rec: list[dict[str, str]] = []
-    energy: list[np.ndarray] = []
-    energy_parts: list[np.ndarray] = []
-    integrals: list[np.ndarray] = []
-
-    def record() -> None:
-        t_rec.append(sim.t)
-        rows.append(sim.signals())
-        mode_rec.append(dict(sim.modes))
-        parts = sim.energy_by_component()
-        energy_parts.append(parts)
-        integrals.append(sim.energy_integral.copy())
-        energy.append(parts.sum(axis=1))
-
-    record()
+    recorder = Recorder(sim)
+    recorder.sample()
     for t_next in grid[1:]:
-        n_before = len(sim.events)
         sim.advance(float(t_next))
-        if len(sim.events) > n_before:
-            pass  # event instants inside the step are recorded by the next sample
         while schedule and schedule[0][0] <= t_next + 1e-12:
-            record()
+            recorder.sample()
             sim.command_modes(schedule.pop(0)[1], cause="schedule")
         sim.set_inputs(input_vector(plant.input_names, signals, float(t_next)))
-        record()
-        if not np.all(np.isfinite(rows[-1])):
-            bad = [
-                n
-                for n, v in zip(sim.tools().dae.signal_names, rows[-1], strict=True)
-                if not np.isfinite(v)
-            ]
-            raise SimulationError(
-                f"non-finite signals {bad[:5]} at t = {sim.t:.9g} s in mode {sim.modes}"
-            )
+        recorder.sample()
     wall = time.perf_counter() - wall0
-    names = sim.tools().dae.signal_names
-    return SimulationResult(
-        t=np.array(t_rec),
-        names=names,
-        values=np.vstack(rows),
-        modes=tuple(mode_rec),
-        events=tuple(sim.events),
-        energy=np.vstack(energy),
-        wall_time_s=wall,
-        energy_components=sim.tools().dae.energy_names,
-        energy_by_component=np.stack(energy_parts),
-        energy_integral=np.stack(integrals),
-    )
+    result = recorder.result(wall)
+    if not np.all(np.isfinite(result.values)):
+        row, col = np.argwhere(~np.isfinite(result.values))[0]
+        raise SimulationError(
+            f"signal '{result.names[col]}' is not finite at t = {result.t[row]:.9g} s in mode "
+            f"{result.modes[row]}"
+        )
+    return result

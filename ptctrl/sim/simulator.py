@@ -20,6 +20,7 @@ import numpy as np
 from ptctrl.errors import SimulationError
 from ptctrl.plant.dae import ModeDae
 from ptctrl.plant.plant import Plant
+from ptctrl.sim.compiled import compiled_integrator, compiler_available
 
 __all__ = ["Event", "Simulator", "SolverOptions"]
 
@@ -41,6 +42,10 @@ class SolverOptions:
         Mode switches allowed at one instant before the simulation reports chattering.
     max_num_steps
         Internal integrator steps allowed per call.
+    jit
+        Compile each mode's integrator to machine code (about twice as fast per step;
+        ~0.5 s to compile a mode the first time, then loaded from the disk cache of
+        :mod:`ptctrl.sim.compiled`). Ignored when no C compiler is found.
     """
 
     rtol: float = 1e-8
@@ -49,6 +54,7 @@ class SolverOptions:
     event_time_tol: float = 1e-10
     max_event_iterations: int = 20
     max_num_steps: int = 100_000
+    jit: bool = False
 
 
 @dataclass(frozen=True)
@@ -72,7 +78,6 @@ class _ModeTools:
     energy: ca.Function
     z_solver: ca.Function | None
     observe: ca.Function | None = None
-    n_signals: int = 0
     n_guards: int = 0
     cache: dict[str, object] = field(default_factory=dict)
 
@@ -110,6 +115,8 @@ class Simulator:
         self.energy_integral = np.zeros((2, 0))
         self._last_quadrature = np.zeros((2, 0))
         self._obs: np.ndarray | None = None
+        #: wall time spent compiling integrators (JIT cache misses) [s]
+        self.compile_time_s = 0.0
 
     # -- per-mode compiled functions ---------------------------------------------------
     def tools(self, modes: Mapping[str, str] | None = None) -> _ModeTools:
@@ -142,6 +149,9 @@ class Simulator:
         if dae.x.numel() == 0:
             # nothing to integrate (all motion grounded, no other states)
             integrator = None
+        elif self.options.jit and compiler_available():
+            integrator, seconds = compiled_integrator("sim", solver, scaled, opts)
+            self.compile_time_s += seconds
         else:
             integrator = ca.integrator(f"sim_{len(self._tools)}", solver, scaled, 0.0, 1.0, opts)
         args = [dae.x, dae.z, dae.u, dae.p]
@@ -157,8 +167,8 @@ class Simulator:
         if dae.z.numel():
             res = ca.Function("alg_res", [dae.z, ca.vertcat(dae.x, dae.u, dae.p)], [dae.alg_expr])
             z_solver = ca.rootfinder("z_solve", "newton", res, {"error_on_fail": False})
-        # one call gives everything the stepping loop reads: signals, energy, guards
-        observed = ca.vertcat(dae.signal_expr, dae.energy_component_expr, g, rate)
+        # one call gives what the stepping loop reads after every step: guards and rates
+        observed = ca.vertcat(g, rate)
         return _ModeTools(
             dae=dae,
             integrator=integrator,  # type: ignore[arg-type]
@@ -168,7 +178,6 @@ class Simulator:
             energy=dae.energy,
             z_solver=z_solver,
             observe=ca.Function("observe", args, [observed], names, ["o"]),
-            n_signals=len(dae.signal_names),
             n_guards=g.numel(),
         )
 
@@ -285,8 +294,8 @@ class Simulator:
         )
 
     def observation(self) -> np.ndarray:
-        """Signals, per-component energy, guards and guard rates at the current point
-        (one compiled call, cached until the state, inputs or modes change)."""
+        """Guards and guard rates at the current point (one compiled call, cached until the
+        state, inputs or modes change)."""
         if self._obs is None:
             tools = self.tools()
             self._obs = tools.observe(self.x, self.z, self.u, self.p).full().ravel()
@@ -294,9 +303,8 @@ class Simulator:
 
     def _guards_now(self, tools: _ModeTools) -> tuple[np.ndarray, np.ndarray]:
         obs = self.observation()
-        start = tools.n_signals + 4 * len(tools.dae.energy_names)
         n = tools.n_guards
-        return obs[start : start + n], obs[start + n : start + 2 * n]
+        return obs[:n], obs[n : 2 * n]
 
     def _violated(self, tools: _ModeTools) -> dict[str, str]:
         info = tools.dae.guard_info
@@ -371,8 +379,7 @@ class Simulator:
     def _crossings(self, tools: _ModeTools, obs_end: np.ndarray) -> list[int]:
         if not tools.dae.guard_info:
             return []
-        start = tools.n_signals + 4 * len(tools.dae.energy_names)
-        g1 = obs_end[start : start + tools.n_guards]
+        g1 = obs_end[: tools.n_guards]
         return [i for i in range(len(g1)) if g1[i] < -self.options.guard_tol]
 
     def _locate(self, tools: _ModeTools, i: int, H: float) -> float:
@@ -415,7 +422,19 @@ class Simulator:
     # -- observation ---------------------------------------------------------------------------
     def signals(self) -> np.ndarray:
         """Every named signal at the current time."""
-        return self.observation()[: self.tools().n_signals]
+        return self.tools().signals(self.x, self.z, self.u, self.p).full().ravel()
+
+    def measure(self, names: tuple[str, ...]) -> np.ndarray:
+        """The signals ``names`` at the current time (a small compiled function per mode)."""
+        tools = self.tools()
+        key = ("measure", names)
+        fn = tools.cache.get(key)
+        if fn is None:
+            dae = tools.dae
+            idx = [dae.signal_names.index(n) for n in names]
+            fn = ca.Function("measure", [dae.x, dae.z, dae.u, dae.p], [dae.signal_expr[idx]])
+            tools.cache[key] = fn
+        return fn(self.x, self.z, self.u, self.p).full().ravel()  # type: ignore[union-attr]
 
     def energy(self) -> np.ndarray:
         """[kinetic J, potential J, dissipated W, supplied W] at the current time."""
@@ -424,7 +443,4 @@ class Simulator:
 
     def energy_by_component(self) -> np.ndarray:
         """(4, n_components): the same four quantities per component."""
-        tools = self.tools()
-        n = len(tools.dae.energy_names)
-        flat = self.observation()[tools.n_signals : tools.n_signals + 4 * n]
-        return flat.reshape((4, n), order="F")
+        return self.tools().dae.energy_by_component(self.x, self.z, self.u, self.p).full()

@@ -1,0 +1,82 @@
+"""``ptctrl simulate --cycle NAME``: the powertrain on a drive cycle with the baseline."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ptctrl.cli.common import add_parameter_options, parameter_overrides
+
+__all__ = ["register", "summary_json"]
+
+EXAMPLE = """\
+examples:
+  ptctrl simulate --cycle udds --json
+  ptctrl simulate --cycle wltc --start 0 --duration 600 --out out/wltc-low
+  ptctrl simulate --cycle my_trace.csv --set vehicle.m=1550
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "simulate",
+        help="drive a cycle with the rule-based driver and shift schedule",
+        description="Run the powertrain on a drive cycle (driver model + Table 3.3 shift "
+        "schedule) and report fuel, tracking, shifts, jerk and the energy balance.",
+        epilog=EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--cycle", required=True, help="udds, hwfet, wltc, nedc or a CSV file (time_s,speed_kmh)"
+    )
+    parser.add_argument("--engine", default="mvem", help="engine variant (default mvem)")
+    parser.add_argument("--start", type=float, default=None, help="segment start [s]")
+    parser.add_argument("--duration", type=float, default=None, help="segment length [s]")
+    parser.add_argument("--dt", type=float, default=0.1, help="controller period [s]")
+    parser.add_argument("--out", type=Path, help="write plots, trajectory CSV and JSON here")
+    parser.add_argument("--json", action="store_true", help="print the KPIs as JSON")
+    add_parameter_options(parser)
+    parser.set_defaults(func=_run)
+
+
+def summary_json(kpis: object) -> dict[str, object]:
+    """The KPI dict of the command's JSON output."""
+    d = kpis.to_dict()  # type: ignore[attr-defined]
+    return {
+        "cycle": d["cycle"],
+        "distance_km": d["distance_km"],
+        "fuel_g": d["fuel_g"],
+        "fuel_l_per_100km": d["fuel_l_per_100km"],
+        "speed_rms_error_kmh": d["speed_rms_error_kmh"],
+        "speed_max_error_kmh": d["speed_max_error_kmh"],
+        "shifts": d["shifts"],
+        "jerk_rms": d["jerk_rms_m_s3"],
+        "energy_balance_residual": d["energy_balance_residual"],
+        "wall_time_s": d["wall_time_s"],
+        "real_time_factor": d["real_time_factor"],
+    }
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ptctrl.cycles import load_cycle
+    from ptctrl.powertrain import run_cycle
+
+    cycle = load_cycle(args.cycle)
+    if args.start is not None or args.duration is not None:
+        start = args.start or 0.0
+        cycle = cycle.segment(start, args.duration or cycle.duration - start)
+    run = run_cycle(cycle, params=parameter_overrides(args), engine=args.engine, dt=args.dt)
+    summary = summary_json(run.kpis)
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        fig = run.plot()
+        fig.savefig(args.out / "cycle.png", dpi=110, bbox_inches="tight")
+        run.run.result.to_dataframe().to_csv(args.out / "trajectory.csv")
+        (args.out / "kpis.json").write_text(json.dumps(summary, indent=2))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>26}: {value:.4g}" if isinstance(value, float) else f"{key:>26}: {value}")
+    return 0
