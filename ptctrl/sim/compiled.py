@@ -75,7 +75,7 @@ def compiled_integrator(
             "compiler": "shell",
             "jit_serialize": "embed",
             "jit_cleanup": False,
-            "jit_name": os.path.join(tmp, name),
+            "jit_name": name,  # written into jit_options["directory"]
             "jit_options": {
                 "flags": ["-O2"],
                 "directory": tmp + os.sep,
