@@ -75,7 +75,8 @@ def compiled_integrator(
             "compiler": "shell",
             "jit_serialize": "embed",
             "jit_cleanup": False,
-            "jit_name": name,  # written into jit_options["directory"]
+            "jit_name": name,
+            "jit_directory": tmp + os.sep,  # generated C, away from the working directory
             "jit_options": {
                 "flags": ["-O2"],
                 "directory": tmp + os.sep,
