@@ -76,7 +76,6 @@ def compiled_integrator(
             "jit_serialize": "embed",
             "jit_cleanup": False,
             "jit_name": name,
-            "jit_directory": tmp + os.sep,  # generated C, away from the working directory
             "jit_options": {
                 "flags": ["-O2"],
                 "directory": tmp + os.sep,
@@ -84,7 +83,13 @@ def compiled_integrator(
                 "cleanup": False,  # the temporary folder goes as a whole
             },
         }
-        integrator = ca.integrator(name, solver, dae, 0.0, 1.0, {**opts, **jit})
+        # CasADi writes the generated C into the working directory: work in the temp folder
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            integrator = ca.integrator(name, solver, dae, 0.0, 1.0, {**opts, **jit})
+        finally:
+            os.chdir(cwd)
         staging = path.with_suffix(f".{os.getpid()}.tmp")
         integrator.save(str(staging))
         staging.replace(path)  # atomic: parallel runs never read a half-written file
