@@ -69,13 +69,25 @@ def assemble(topology: Topology, modes: dict[str, str]) -> ModeDae:
     modes
         Mode value for every mode variable, keyed ``"<component>.<mode>"``.
     """
-    eqs, links, guards, energy = _collect(topology, modes)
+    eqs, links, guards, energy, resets = _collect(topology, modes)
     speeds, motion_states = _speed_variables(topology)
     groups = group_speeds(speeds, links)
     subs_from, subs_to, x_syms, x_names, z_speed, expand = _reduce(topology, groups, motion_states)
-    return _eliminate(
-        topology, modes, eqs, guards, energy, subs_from, subs_to, x_syms, x_names, z_speed, expand
+    dae = _eliminate(
+        topology,
+        modes,
+        eqs,
+        guards,
+        energy,
+        subs_from,
+        subs_to,
+        x_syms,
+        x_names,
+        z_speed,
+        expand,
+        resets,
     )
+    return dae
 
 
 # -- 1. collect ------------------------------------------------------------------------
@@ -83,6 +95,7 @@ def _collect(topology: Topology, modes: dict[str, str]):  # type: ignore[no-unty
     eqs: list[_Equation] = []
     links: list[RigidLink] = []
     guards: list[Guard] = []
+    resets: list[tuple[str, str, str, ca.SX, ca.SX]] = []
     energy: dict[str, list[ca.SX]] = {}  # component -> [kinetic, potential, dissipated, supplied]
     for comp in topology.components:
         own = {k.split(".", 1)[1]: v for k, v in modes.items() if k.split(".", 1)[0] == comp.name}
@@ -91,6 +104,7 @@ def _collect(topology: Topology, modes: dict[str, str]):  # type: ignore[no-unty
         for a, b, ratio in eq.rigid_links:
             links.append(RigidLink(a, b, ca.SX(ratio), comp.name))
         guards.extend(eq.guards)
+        resets.extend((comp.name, *r) for r in eq.resets)
         kinds = (eq.kinetic, eq.potential, eq.dissipated, eq.supplied)
         energy[comp.name] = [ca.sum1(ca.vertcat(*k)) if k else ca.SX(0.0) for k in kinds]
     connected: set[int] = set()
@@ -108,7 +122,7 @@ def _collect(topology: Topology, modes: dict[str, str]):  # type: ignore[no-unty
                 eqs.append(_Equation(port.through, port.path))  # type: ignore[attr-defined]
     for out, inp in topology.signal_links:
         eqs.append(_Equation(inp.sym - out.sym, f"{out.path} -> {inp.path}"))  # type: ignore[attr-defined]
-    return eqs, links, guards, energy
+    return eqs, links, guards, energy, resets
 
 
 def _speed_variables(topology: Topology) -> tuple[list[ca.SX], set[str]]:
@@ -219,6 +233,7 @@ def _eliminate(
     x_names,  # type: ignore[no-untyped-def]
     z_speed,
     expand,
+    resets,
 ):
     sub_from = ca.vertcat(*subs_from) if subs_from else ca.SX(0, 1)
     sub_to = ca.vertcat(*subs_to) if subs_to else ca.SX(0, 1)
@@ -305,6 +320,10 @@ def _eliminate(
                 output_names.append(port.path)
     y = resolve(outputs)
     guard_expr = resolve([g.expr for g in guards])
+    for _owner, _mode, path, _sym, _value in resets:
+        if path not in x_names:
+            raise AssemblyError(f"reset of '{path}', which is not a state of this mode")
+    reset_expr = resolve([value for *_, value in resets])
     energy_names = tuple(energy)
     per_component = resolve([e for name in energy_names for e in energy[name]])
     if energy_names:
@@ -341,6 +360,8 @@ def _eliminate(
         energy_expr=energy_expr,
         energy_names=energy_names,
         energy_component_expr=per_component,
+        reset_info=tuple((owner, mode, path) for owner, mode, path, _s, _v in resets),
+        reset_expr=reset_expr,
     )
 
 

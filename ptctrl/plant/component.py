@@ -150,6 +150,7 @@ class Equations:
         self.residuals: list[ca.SX] = []
         self.rigid_links: list[tuple[ca.SX, ca.SX | None, ca.SX | float]] = []
         self.guards: list[Guard] = []
+        self.resets: list[tuple[str, str, ca.SX, ca.SX]] = []  # (mode var, state path, sym, value)
         self.kinetic: list[ca.SX] = []
         self.potential: list[ca.SX] = []
         self.dissipated: list[ca.SX] = []
@@ -190,6 +191,21 @@ class Equations:
         if target not in declared[mode].values:
             raise ModeError(f"{self.component.name}.{mode}: unknown target mode '{target}'")
         self.guards.append(Guard(ca.SX(expr), mode, target, self.component.name))
+
+    def reset(self, mode: str, state: Variable, value: ca.SX) -> None:
+        """On entering the current value of mode variable ``mode``, set ``state := value``.
+
+        ``value`` is evaluated at the switching instant (with the new mode's equations) —
+        a discrete update such as latching the engine speed once per cycle or the trapped
+        mass at intake-valve closing. Only non-motion states may be reset (speeds change
+        only through the momentum-conserving projection).
+        """
+        if mode not in self.component.mode_declarations():
+            raise ModeError(f"{self.component.name}: reset on unknown mode '{mode}'")
+        var = self.component._find_state(state)
+        if var.motion:
+            raise ModeError(f"{var.path}: motion states cannot be reset at events")
+        self.resets.append((mode, var.path, var.sym, ca.SX(value)))
 
     def energy(
         self,

@@ -46,6 +46,8 @@ class ModeDae:
     energy_expr: ca.SX = field(repr=False)
     energy_names: tuple[str, ...] = ()
     energy_component_expr: ca.SX = field(default_factory=lambda: ca.SX(0, 1), repr=False)
+    reset_info: tuple[tuple[str, str, str], ...] = ()  # (component, mode variable, state path)
+    reset_expr: ca.SX = field(default_factory=lambda: ca.SX(0, 1), repr=False)
 
     # -- named CasADi functions -----------------------------------------------------
     def _fn(self, name: str, out: ca.SX, out_name: str) -> ca.Function:
@@ -82,6 +84,11 @@ class ModeDae:
     def energy(self) -> ca.Function:
         """``[kinetic, potential, dissipated power, supplied power]`` in J, J, W, W."""
         return self._cached("energy", lambda: self._fn("energy", self.energy_expr, "e"))
+
+    @property
+    def resets(self) -> ca.Function:
+        """Values of the states reset on entering this mode (see ``Equations.reset``)."""
+        return self._cached("resets", lambda: self._fn("resets", self.reset_expr, "values"))
 
     @property
     def energy_by_component(self) -> ca.Function:

@@ -257,8 +257,10 @@ class Simulator:
         for key, value in new.items():
             if value != self.modes[key]:
                 self.events.append(Event(self.t, key, self.modes[key], value, cause))
+        changed = {key for key, value in new.items() if value != self.modes[key]}
         self.modes = new
-        self._enter(x_full, cause=cause)
+        self._apply_resets(x_full, changed, self.z)
+        self._enter(self.full_state(), cause=cause, in_mode=True)
 
     def _enter(self, x_full: np.ndarray, cause: str, *, in_mode: bool = False) -> None:
         """Project ``x_full`` into the current modes and iterate until consistent.
@@ -284,6 +286,9 @@ class Simulator:
             for key, target in switches.items():
                 self.events.append(Event(self.t, key, self.modes[key], target, cause))
                 self.modes[key] = target
+            self._apply_resets(x_full, set(switches), z_guess)
+            x_full = self.full_state()
+            in_mode = True
             if self.modes in visited:
                 raise SimulationError(
                     f"mode chattering at t = {self.t:.9g} s: no consistent combination among "
@@ -292,6 +297,21 @@ class Simulator:
         raise SimulationError(
             f"more than {self.options.max_event_iterations} mode switches at t = {self.t:.9g} s"
         )
+
+    def _apply_resets(self, x_full: np.ndarray, changed: set[str], z_guess: np.ndarray) -> None:
+        """Enter the (already switched) modes: project, then apply the discrete updates that
+        the components declared for the mode variables in ``changed``."""
+        tools = self.tools()
+        self.x = self.plant.project_state(x_full, tools.dae, self.p)
+        self.z = self._solve_z(tools, self.x, z_guess)
+        info = tools.dae.reset_info
+        if info and any(f"{c}.{m}" in changed for c, m, _ in info):
+            values = tools.dae.resets(self.x, self.z, self.u, self.p).full().ravel()
+            for (comp, mode, path), value in zip(info, values, strict=True):
+                if f"{comp}.{mode}" in changed:
+                    self.x[tools.dae.x_names.index(path)] = value
+            self.z = self._solve_z(tools, self.x, self.z)
+        self._obs = None
 
     def observation(self) -> np.ndarray:
         """Guards and guard rates at the current point (one compiled call, cached until the

@@ -3,6 +3,7 @@
 from ptctrl.plant.library.clutches import FrictionClutch, OneWayClutch
 from ptctrl.plant.library.electrical import PMDCMotor
 from ptctrl.plant.library.mechanical import BearingFriction, Fixed, IdealGear, Inertia, SpringDamper
+from ptctrl.plant.library.sampling import TriggeredSampler
 from ptctrl.plant.library.sensors import PowerSensor, SpeedSensor, TorqueSensor
 from ptctrl.plant.library.signals import PID, Switch
 from ptctrl.plant.library.sources import ForceSource, SpeedSource, TorqueSource
@@ -29,4 +30,5 @@ __all__ = [
     "Switch",
     "TorqueSensor",
     "TorqueSource",
+    "TriggeredSampler",
 ]
