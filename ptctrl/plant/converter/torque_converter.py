@@ -37,8 +37,11 @@ class TorqueConverter(Component):
     ``stator``: ``locked`` (``w_s = 0``; the one-way clutch reaction ``tau_s >= 0`` holds the
     stator against the fluid) or ``free`` (``tau_s = 0``, ``w_s >= 0``). The clutch frees when
     ``tau_s < -tau_threshold`` and locks when ``w_s`` reaches zero, so the stator never turns
-    backwards. (The thesis's switch 3.5 frees at ``tau_s < 0.1 N·m``; a threshold above zero
-    would free a stator that the fluid still pushes backwards, so here it is a release band.)
+    backwards. (The thesis's switch 3.5 frees at ``tau_s < 0.1 N·m``; freeing above zero would
+    release a stator that the fluid still pushes backwards, so here the 0.1 N·m is a release
+    band below zero. Without a band, a stator hovering at the coupling point has no
+    consistent mode: locked, its reaction is a round-off below zero; free, it would start
+    turning backwards.)
 
     ``lockup`` (only with ``lockup=True``): ``open`` (commanded; no torque), ``slip_forward``
     / ``slip_backward`` (friction torque ``±capacity`` from pump to turbine) or ``locked``
@@ -93,7 +96,7 @@ class TorqueConverter(Component):
     C_f = Parameter("1", default=0.25, lower=0.0, doc="friction loss coefficient")
     tau_threshold = Parameter(
         "N*m",
-        default=0.0,
+        default=0.1,
         lower=0.0,
         doc="one-way clutch release band (frees at tau_s < -threshold)",
     )
