@@ -38,10 +38,10 @@ class DriverGains:
         with both pedals released: below it, the driver brakes.
     """
 
-    kp: float = 0.25
-    ki: float = 0.04
-    preview_s: float = 0.8
-    ff_gain: float = 1.0
+    kp: float = 0.35
+    ki: float = 0.06
+    preview_s: float = 0.5
+    ff_gain: float = 0.9
     force_full_pedal: float = 7000.0
     brake_force_full: float = 9000.0
     coast_force: float = 250.0

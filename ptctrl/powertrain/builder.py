@@ -1,7 +1,8 @@
 """The conventional automatic powertrain of thesis Fig. 1.3 / Chapter 5, assembled from parts.
 
-engine ─ converter(pump|turbine) ─ gearbox ─ final_drive ─ drive_shaft ─ wheel ┬ brake
-                                                                              └ tire ─ vehicle
+engine ─ converter (pump | turbine) ─ gearbox ─ output_shaft ─ final_drive ─ drive_shaft
+       ─ wheel ┬ brake
+               └ tire ─ vehicle
 """
 
 from __future__ import annotations
@@ -50,13 +51,15 @@ def build_powertrain(
     Returns
     -------
     Plant
-        Components ``engine``, ``converter``, ``gearbox``, ``final_drive``, ``drive_shaft``,
+        Components ``engine``, ``converter``, ``gearbox``, ``output_shaft``, ``final_drive``,
+        ``drive_shaft``,
         ``wheel``, ``brake``, ``tire``, ``vehicle``.
     """
     b = PlantBuilder()
     eng = b.add(_engine(engine))
     tc = b.add(TorqueConverter("converter", variant=converter_variant, lockup=lockup))
     gearbox = b.add(AutomaticGearbox("gearbox"))
+    output_shaft = b.add(Inertia("output_shaft"))
     final_drive = b.add(IdealGear("final_drive"))
     shaft = b.add(SpringDamper("drive_shaft"))
     wheel = b.add(Inertia("wheel"))
@@ -65,7 +68,11 @@ def build_powertrain(
     vehicle = b.add(Vehicle("vehicle"))
     b.connect(eng.flange, tc.pump)  # type: ignore[attr-defined]
     b.connect(tc.turbine, gearbox.flange_a)
-    b.connect(gearbox.flange_b, final_drive.flange_a)
+    # the gearbox output shaft's inertia keeps its speed a state while a shift clutch
+    # slips (a massless node between a slipping clutch and the shaft would only be held
+    # by the shaft damper, and its power flow could flip at every event)
+    b.connect(gearbox.flange_b, output_shaft.flange_a)
+    b.connect(output_shaft.flange_b, final_drive.flange_a)
     b.connect(final_drive.flange_b, shaft.flange_a)
     b.connect(shaft.flange_b, wheel.flange_a)
     b.connect(wheel.flange_b, brake.flange)

@@ -17,9 +17,21 @@ __all__ = ["Study", "StudyContext", "StudyOutput", "all_studies", "get_study", "
 
 
 def _catalogue() -> tuple[Study, ...]:
-    from ptctrl.study import tc_dyno, tc_sensitivity
+    from ptctrl.study import (
+        engine_braking,
+        lockup,
+        powertrain_launch,
+        tc_dyno,
+        tc_sensitivity,
+    )
 
-    return (tc_sensitivity.STUDY, tc_dyno.STUDY)
+    return (
+        tc_sensitivity.STUDY,
+        tc_dyno.STUDY,
+        lockup.STUDY,
+        engine_braking.STUDY,
+        powertrain_launch.STUDY,
+    )
 
 
 def get_study(name: str) -> Study:
