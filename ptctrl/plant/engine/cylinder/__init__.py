@@ -1,0 +1,1 @@
+"""Crank-angle-resolved cylinder: kinematics, gas properties, burn laws, closed cycle."""

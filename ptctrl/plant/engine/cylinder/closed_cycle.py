@@ -1,0 +1,538 @@
+"""Single-cylinder closed cycle, IVC (BDC) → EVO (BDC), as one CasADi function of crank angle.
+
+The cycle runs from intake-valve closing at BDC (θ = −180°, crank angle from firing TDC)
+to exhaust-valve opening at BDC (θ = +180°) at a constant speed (the thesis's two-zone
+assumption, §4.1.1), with no residual gas unless a diluent fraction is given. Three
+phases with switch angles that follow from the inputs *before* integrating:
+
+1. **compression** (single zone, unburned, with wall heat): IVC → ``θ_c0``;
+2. **combustion** (two zones, notes' corrected ``ṗ, Ṫ_u, Ṫ_b``): ``θ_c0`` → ``θ_c1``;
+3. **expansion** (single zone, burned): ``θ_c1`` → EVO.
+
+Wiebe: ``θ₀ = θ_spark + delay``; the combustion phase starts where ``x_b = ε_start``
+(``θ_c0 = θ₀ + Δθ(−ln(1 − ε)/a)^(1/(m+1))``, 0.8° after θ₀ with the defaults) with a
+burned kernel of that mass at the adiabatic flame temperature, and ends where
+``x_b = 1 − ε_end`` (79° after θ₀ for a = 5, m = 2), where the tiny unburned remainder is
+mixed in at constant volume and energy (:func:`~.thermo.mixed_temperature`). Both ``ε``
+are 1e-5, so the kernel and the remainder move less than 1e-5 of the fuel energy.
+Blizard–Keck: combustion from the spark (a kernel of radius ``r₀`` at the adiabatic flame
+temperature) to EVO; the unburned zone vanishes smoothly as the flame reaches the walls.
+
+Each phase is a CVODES integrator over a normalised ``τ ∈ [0, 1]``
+(``θ = θ_a + τ(θ_b − θ_a)``) with its switch angles as parameters, and the phases are
+chained inside one MX :class:`casadi.Function` (no Python loop), so one compiled function
+serves every spark advance and burn duration, can be ``map``-ped over many cycles, and
+CasADi's forward sensitivities flow through the whole chain (used by
+:mod:`ptctrl.analysis.engine_sensitivity`). States are scaled (bar, 1000 K, 100 J).
+With ``jit=True`` the right-hand sides are compiled to C and the chain is cached on disk
+(:func:`ptctrl.sim.compiled.cache_dir`).
+
+Energy: work ``W = ∫p dV`` and wall heat ``Q`` are integrated with the states; the
+balance ``U(IVC) − U(EVO) = W + Q`` (``U`` including the releasable chemical energy)
+holds exactly for the equations and measures the integration error
+(``energy_balance_residual``, relative to the fuel energy).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import asdict, dataclass
+
+import casadi as ca
+import numpy as np
+
+from ptctrl.errors import ParameterError
+from ptctrl.plant.engine import gas as mv_gas
+from ptctrl.plant.engine.cylinder import burn, geometry, thermo
+from ptctrl.plant.engine.cylinder.cache import cached_function
+from ptctrl.plant.engine.cylinder.conditions import (
+    BlizardKeckLaw,
+    CycleConditions,
+    CylinderGeometry,
+    WiebeLaw,
+)
+from ptctrl.sim.compiled import compiler_available
+
+__all__ = [
+    "PHASES",
+    "BlizardKeckLaw",
+    "ClosedCycleModel",
+    "ClosedCycleSolution",
+    "CycleConditions",
+    "CylinderGeometry",
+    "WiebeLaw",
+]
+
+PHASES = ("compression", "combustion", "expansion")
+_DEG = math.pi / 180.0
+_P_S, _T_S, _E_S = 1e5, 1e3, 1e2  # state scales: bar, 1000 K, 100 J
+_IVC, _EVO = -math.pi, math.pi
+
+
+_COMMON = (
+    "bore", "stroke", "rod", "compression_ratio", "w", "m", "theta_spark", "phi", "x_dil",
+    "T_ivc", "T_wall", "p_exhaust", "p_crankcase", "hohenberg_c", "hohenberg_offset", "lhv",
+    "eps_start", "eps_end",
+)  # fmt: skip
+_BURN = {
+    "wiebe": ("wiebe_a", "wiebe_m", "wiebe_duration", "wiebe_delay"),
+    "bk": ("valve_diameter", "valve_lift", "kernel_radius"),
+}
+
+
+@dataclass(frozen=True)
+class ClosedCycleSolution:
+    """States of a closed cycle on its output grid and the energy numbers.
+
+    Attributes
+    ----------
+    theta
+        Crank angle from firing TDC [rad] (phase ends appear twice: before/after the switch).
+    phase
+        Phase index (0 compression, 1 combustion, 2 expansion) of each sample.
+    signals
+        Arrays by name, SI units: ``p``, ``T_u`` (NaN after combustion), ``T_b`` (NaN
+        before), ``x_b``, ``m_b``, ``V``, ``dV`` [m³/rad], ``W`` (work done so far),
+        ``Q`` (wall heat so far), ``Q_chem`` (chemical energy released so far),
+        ``dQ_chem`` [J/rad], ``dQ_wall`` [J/rad], ``torque`` (gas torque (p − p_cc)dV/dθ),
+        ``U_t``, ``S_L``, ``r_flame`` (Blizard–Keck only, NaN otherwise).
+    summary
+        ``W``, ``Q``, ``E_chem`` (releasable chemical energy m·q_c), ``E_fuel``
+        (m_fuel·LHV), ``U_ivc``, ``U_evo``, ``residual`` (``(U_ivc − U_evo − W − Q)/E_chem``),
+        ``T_evo``, ``p_evo``, ``T_exhaust``, ``x_b_evo``, ``m_fuel``, switch angles
+        ``theta_c0``, ``theta_c1`` [rad].
+    """
+
+    theta: np.ndarray
+    phase: np.ndarray
+    signals: dict[str, np.ndarray]
+    summary: dict[str, float]
+    geometry: CylinderGeometry
+    conditions: CycleConditions
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+
+class ClosedCycleModel:
+    """The closed cycle as one chained CasADi function (see the module docstring).
+
+    Parameters
+    ----------
+    burn
+        ``"wiebe"`` or ``"bk"`` (Blizard–Keck).
+    points
+        Output samples per phase (compression, combustion, expansion).
+    rtol, atol
+        CVODES tolerances on the scaled states.
+    jit
+        Compile the right-hand sides to C and cache the chain on disk.
+    burned_gas
+        ``"frozen"``: fixed product composition with ``γ_b(T)`` of 4.16 (the thesis's
+        model, used by the multi-cycle engine); ``"equilibrium"``: dissociating products in
+        11-species equilibrium (:class:`~.thermo.EquilibriumBurnedGas`, from the emissions
+        package), which lowers the peak burned temperature by ~150 K.
+    """
+
+    def __init__(
+        self,
+        burn: str = "wiebe",
+        *,
+        burned_gas: str = "frozen",
+        points: tuple[int, int, int] = (36, 240, 90),
+        rtol: float = 1e-8,
+        atol: float = 1e-10,
+        jit: bool = False,
+    ) -> None:
+        if burn not in _BURN:
+            raise ParameterError(f"unknown burn law {burn!r}; use 'wiebe' or 'bk'")
+        if burned_gas not in ("frozen", "equilibrium"):
+            raise ParameterError(f"unknown burned-gas model {burned_gas!r}")
+        self.burn = burn
+        self.burned_gas = burned_gas
+        self.points = tuple(int(n) for n in points)
+        self.rtol, self.atol = float(rtol), float(atol)
+        self.jit = bool(jit) and compiler_available()
+        self.parameter_names: tuple[str, ...] = _COMMON + _BURN[burn]
+        self.compile_time_s = 0.0
+        self._function: ca.Function | None = None
+        self._observers: list[ca.Function] | None = None
+
+    # -- parameters ------
+    def parameter_vector(self, geo: CylinderGeometry, cond: CycleConditions) -> np.ndarray:
+        """The flat parameter vector of ``geo`` and ``cond`` (validated)."""
+        cond.validate()
+        law = cond.burn
+        if (self.burn == "wiebe") != isinstance(law, WiebeLaw):
+            raise ParameterError(f"model built for burn law '{self.burn}', conditions use {law}")
+        values = {
+            **asdict(geo),
+            "w": cond.rpm * math.pi / 30.0,
+            "m": cond.trapped_mass,
+            "theta_spark": -cond.spark_advance_deg * _DEG,
+            "phi": cond.phi,
+            "x_dil": cond.x_dil,
+            "T_ivc": cond.T_ivc,
+            "T_wall": cond.T_wall,
+            "p_exhaust": cond.p_exhaust,
+            "p_crankcase": cond.p_crankcase,
+            "hohenberg_c": cond.hohenberg_c,
+            "hohenberg_offset": cond.hohenberg_speed_offset,
+            "lhv": cond.lhv,
+            "eps_start": 1e-5,
+            "eps_end": 1e-5,
+        }
+        if isinstance(law, WiebeLaw):
+            values |= {
+                "wiebe_a": law.a,
+                "wiebe_m": law.m,
+                "wiebe_duration": law.duration_deg * _DEG,
+                "wiebe_delay": law.delay_deg * _DEG,
+            }
+        else:
+            values |= asdict(law)
+        return np.array([float(values[n]) for n in self.parameter_names])
+
+    # -- model equations ------
+    def _unpack(self, P: ca.SX) -> dict[str, ca.SX]:
+        return {n: P[i] for i, n in enumerate(self.parameter_names)}
+
+    def angles(self, P: ca.SX | ca.MX) -> tuple:
+        """Switch angles ``(θ_c0, θ_c1)`` [rad] of the parameters ``P``."""
+        q = {n: P[i] for i, n in enumerate(self.parameter_names)}
+        if self.burn == "bk":
+            return q["theta_spark"], _EVO + 0 * q["theta_spark"]
+        theta0 = q["theta_spark"] + q["wiebe_delay"]
+        args = (theta0, q["wiebe_duration"], q["wiebe_a"], q["wiebe_m"])
+        start = burn.wiebe_angle(q["eps_start"], *args)
+        end = ca.fmin(burn.wiebe_angle(1 - q["eps_end"], *args), _EVO)
+        return start, end
+
+    def _common(self, q: dict, theta: ca.SX) -> dict:
+        V = geometry.volume(theta, q["bore"], q["stroke"], q["rod"], q["compression_ratio"])
+        dV = geometry.volume_derivative(theta, q["bore"], q["stroke"], q["rod"])
+        gas = thermo.GasMixture(q["phi"], q["x_dil"], q["lhv"])
+        return {
+            "V": V,
+            "dV": dV,
+            "A_w": geometry.wall_area(V, q["bore"]),
+            "sp": mv_gas.mean_piston_speed(q["stroke"], q["w"]),
+            "gas": gas,
+            "burned": thermo.burned_gas_model(self.burned_gas, gas),
+        }
+
+    def _h(self, q: dict, c: dict, p: ca.SX, T: ca.SX) -> ca.SX:
+        return thermo.hohenberg_coefficient(
+            c["V"], p, T, c["sp"], q["hohenberg_c"], q["hohenberg_offset"]
+        )
+
+    def _energy_index(self, k: int) -> int:
+        """Index of the work state ``W`` in phase ``k`` (``Q`` follows it)."""
+        return (1, 3, 2 if self.burned_gas == "equilibrium" else 1)[k]
+
+    def state_size(self, k: int) -> int:
+        """Number of scaled states of phase ``k``: ``p, W, Q`` (compression);
+        ``p, T_u, T_b, W, Q[, y_e, y_b]`` (combustion; Blizard–Keck adds the entrained and
+        burned mass fractions); ``p[, T], W, Q`` (expansion; T with equilibrium gas)."""
+        if k == 1:
+            return 5 if self.burn == "wiebe" else 7
+        return self._energy_index(k) + 2
+
+    def _burned_temperature(self, c: dict, p: ca.SX, m: ca.SX, x: ca.SX) -> ca.SX:
+        """Temperature of the single burned zone (expansion)."""
+        if self.burned_gas == "equilibrium":
+            return x[1] * _T_S
+        return p * c["V"] / (m * c["gas"].R_b)
+
+    def _single_zone(self, q: dict, theta: ca.SX, x: ca.SX, burned: bool) -> dict:
+        """Compression (unburned) or expansion (burned): per-radian rates and signals."""
+        c = self._common(q, theta)
+        gas, V, m = c["gas"], c["V"], q["m"]
+        p = x[0] * _P_S
+        T = self._burned_temperature(c, p, m, x) if burned else p * V / (m * gas.R_u)
+        dQ = thermo.wall_heat_flow(self._h(q, c, p, T), c["A_w"], T, q["T_wall"]) / q["w"]
+        if burned and self.burned_gas == "equilibrium":
+            dp, dT = thermo.single_zone_rates_general(p, T, m, c["dV"], dQ, c["burned"])
+            rates = [dp / _P_S, dT / _T_S]
+        else:
+            gamma = gas.gamma_b(T) if burned else gas.gamma_u(T)
+            rates = [thermo.single_zone_pressure_rate(p, V, c["dV"], gamma, 0.0, dQ) / _P_S]
+        rates += [p * c["dV"] / _E_S, dQ / _E_S]
+        nan = ca.SX(math.nan)
+        sig = {
+            "p": p, "T_u": nan if burned else T, "T_b": T if burned else nan,
+            "x_b": 1.0 if burned else 0.0, "m_b": m if burned else 0.0,
+            "dQ_chem": 0.0, "dQ_wall": dQ, "U_t": nan, "S_L": nan, "r_flame": nan,
+        }  # fmt: skip
+        return {"rates": ca.vertcat(*rates), "signals": sig, "c": c}
+
+    def _combustion(self, q: dict, theta: ca.SX, x: ca.SX) -> dict:
+        """Two-zone combustion: per-radian rates and signals."""
+        c = self._common(q, theta)
+        gas, V, m, w = c["gas"], c["V"], q["m"], q["w"]
+        p, T_u, T_b = x[0] * _P_S, x[1] * _T_S, x[2] * _T_S
+        nan = ca.SX(math.nan)
+        extra = {"U_t": nan, "S_L": nan, "r_flame": nan}
+        dm_e = None
+        if self.burn == "wiebe":
+            args = self._wiebe_args(q)
+            x_b = burn.wiebe_fraction(theta, *args)
+            dm_b = m * burn.wiebe_rate(theta, *args)
+        else:
+            y_e, x_b = x[5], x[6]
+            rho_u = p / (gas.R_u * T_u)
+            v_b = c["burned"].properties(T_b, p)[3]
+            V_f = x_b * m * v_b + (y_e - x_b) * m / rho_u  # 4.5
+            h = geometry.clearance_height(V, q["bore"])
+            radius, A_f = burn.flame_radius(V_f, h, q["bore"] / 2)
+            S_L = burn.laminar_flame_speed(T_u, p, q["phi"], q["x_dil"])
+            U_i = burn.inlet_gas_speed(q["bore"], q["valve_diameter"], q["valve_lift"], c["sp"])
+            V_ivc = geometry.volume(_IVC, q["bore"], q["stroke"], q["rod"], q["compression_ratio"])
+            rho_i = m / V_ivc
+            U_t = burn.turbulent_speed(U_i, rho_u, rho_i)  # 4.3
+            tau_b = burn.turbulence_length(q["valve_lift"], rho_u, rho_i) / S_L  # 4.4
+            dm_e = rho_u * A_f * (U_t + S_L) / w  # 4.1, per radian
+            dm_b = (rho_u * A_f * S_L + (y_e - x_b) * m / tau_b) / w  # 4.2
+            extra = {"U_t": U_t, "S_L": S_L, "r_flame": radius}
+        m_b = m * x_b
+        m_u = m - m_b
+        sx = ca.sqrt(x_b)
+        Q_u = thermo.wall_heat_flow(self._h(q, c, p, T_u), c["A_w"] * (1 - sx), T_u, q["T_wall"])
+        Q_b = thermo.wall_heat_flow(self._h(q, c, p, T_b), c["A_w"] * sx, T_b, q["T_wall"])
+        Q_u, Q_b = Q_u / w, Q_b / w
+        zone = (p, T_u, T_b, m_u, m_b, dm_b, c["dV"], Q_u, Q_b, gas)
+        if self.burned_gas == "frozen":
+            dp, dT_u, dT_b = thermo.two_zone_rates(*zone)
+        else:
+            dp, dT_u, dT_b = thermo.two_zone_rates_general(*zone, c["burned"])
+        rates = [dp / _P_S, dT_u / _T_S, dT_b / _T_S, p * c["dV"] / _E_S, (Q_u + Q_b) / _E_S]
+        if dm_e is not None:
+            rates += [dm_e / m, dm_b / m]
+        sig = {
+            "p": p, "T_u": T_u, "T_b": T_b, "x_b": x_b, "m_b": m_b,
+            "dQ_chem": gas.q_c * dm_b, "dQ_wall": Q_u + Q_b, **extra,
+        }  # fmt: skip
+        return {"rates": ca.vertcat(*rates), "signals": sig, "c": c}
+
+    def _phase(self, k: int, q: dict, theta: ca.SX, x: ca.SX) -> dict:
+        if k == 1:
+            return self._combustion(q, theta, x)
+        return self._single_zone(q, theta, x, burned=k == 2)
+
+    # -- chain ------
+    def _phase_daes(self) -> list[dict[str, ca.SX]]:
+        P = ca.SX.sym("P", len(self.parameter_names))
+        q = self._unpack(P)
+        daes = []
+        for k in range(3):
+            x = ca.SX.sym(f"x{k}", self.state_size(k))
+            tau, ta, tb = ca.SX.sym("tau"), ca.SX.sym("ta"), ca.SX.sym("tb")
+            theta = ta + tau * (tb - ta)
+            ode = (tb - ta) * self._phase(k, q, theta, x)["rates"]
+            daes.append({"x": x, "t": tau, "p": ca.vertcat(P, ta, tb), "ode": ode})
+        return daes
+
+    def _transitions(self) -> tuple[ca.Function, ca.Function, ca.Function]:
+        P = ca.SX.sym("P", len(self.parameter_names))
+        q = self._unpack(P)
+        th = ca.SX.sym("theta")
+        c = self._common(q, th)
+        gas, burned_gas, V, m = c["gas"], c["burned"], c["V"], q["m"]
+        # IVC: unburned charge at T_ivc
+        V0 = geometry.volume(_IVC, q["bore"], q["stroke"], q["rod"], q["compression_ratio"])
+        start = ca.Function("ivc", [P], [ca.vertcat(m * gas.R_u * q["T_ivc"] / V0 / _P_S, 0, 0)])
+        # start of combustion: a kernel at the adiabatic flame temperature (notes)
+        x1 = ca.SX.sym("x1", 3)
+        p = x1[0] * _P_S
+        T_u = p * V / (m * gas.R_u)
+        T_ad = thermo.burned_temperature_at_enthalpy(gas.h_u(T_u), p, burned_gas)
+        v_b = burned_gas.properties(T_ad, p)[3]
+        if self.burn == "wiebe":
+            y_b0 = q["eps_start"]
+        else:
+            h = geometry.clearance_height(V, q["bore"])
+            V_f0, _ = burn.flame_geometry(q["kernel_radius"], h, q["bore"] / 2)
+            y_b0 = V_f0 / (v_b * m)
+        # the kernel expands: p such that both zones fill V (v ∝ 1/p)
+        p_new = p * m * (y_b0 * v_b + (1 - y_b0) * gas.R_u * T_u / p) / V
+        x2 = [p_new / _P_S, T_u / _T_S, T_ad / _T_S, x1[1], x1[2]]
+        if self.burn == "bk":
+            x2 += [y_b0, y_b0]
+        soc = ca.Function("soc", [x1, P, th], [ca.vertcat(*x2)])
+        # end of combustion: mix the remainder at constant volume and energy
+        xc = ca.SX.sym("xc", self.state_size(1))
+        p, T_u, T_b = xc[0] * _P_S, xc[1] * _T_S, xc[2] * _T_S
+        x_b = burn.wiebe_fraction(th, *self._wiebe_args(q)) if self.burn == "wiebe" else xc[6]
+        if self.burned_gas == "frozen":
+            T_mix = thermo.mixed_temperature(m * (1 - x_b), T_u, m * x_b, T_b, gas)
+            x3 = [m * gas.R_b * T_mix / V / _P_S]
+        else:
+            u_target = (1 - x_b) * gas.u_u(T_u) + x_b * _u_burned(burned_gas, T_b, p)
+            T_mix = T_b
+            for _ in range(3):
+                h, hT, _, v, vT, _ = burned_gas.properties(T_mix, p)
+                T_mix = T_mix - (h - p * v - u_target) / (hT - p * vT)
+            x3 = [p * m * burned_gas.properties(T_mix, p)[3] / V / _P_S, T_mix / _T_S]
+        eoc = ca.Function("eoc", [xc, P, th], [ca.vertcat(*x3, xc[3], xc[4])])
+        return start, soc, eoc
+
+    def _wiebe_args(self, q: dict) -> tuple:
+        theta0 = q["theta_spark"] + q["wiebe_delay"]
+        return theta0, q["wiebe_duration"], q["wiebe_a"], q["wiebe_m"]
+
+    def _summary_function(self) -> ca.Function:
+        """Energy numbers from the parameters and the state at EVO."""
+        P = ca.SX.sym("P", len(self.parameter_names))
+        q = self._unpack(P)
+        x_end = ca.SX.sym("x", self.state_size(2))
+        c = self._common(q, _EVO)
+        gas, m = c["gas"], q["m"]
+        p_evo = x_end[0] * _P_S
+        T_evo = self._burned_temperature(c, p_evo, m, x_end)
+        k = self._energy_index(2)
+        W, Q = x_end[k] * _E_S, x_end[k + 1] * _E_S
+        U0 = m * gas.u_u(q["T_ivc"])
+        U1 = m * _u_burned(c["burned"], T_evo, p_evo)
+        E_chem = m * gas.q_c
+        g = gas.gamma_b(T_evo)
+        T_exh = T_evo * (q["p_exhaust"] / p_evo) ** ((g - 1) / g)  # 4.22 corrected
+        m_fuel = m * gas.fuel_mass_fraction
+        out = ca.vertcat(
+            W, Q, E_chem, m_fuel * q["lhv"], U0, U1, (U0 - U1 - W - Q) / E_chem,
+            T_evo, p_evo, T_exh, m_fuel,
+        )  # fmt: skip
+        return ca.Function("summary", [x_end, P], [out])
+
+    SUMMARY = (
+        "W", "Q", "E_chem", "E_fuel", "U_ivc", "U_evo", "residual", "T_evo", "p_evo",
+        "T_exhaust", "m_fuel",
+    )  # fmt: skip
+
+    def _options(self) -> dict:
+        return {"abstol": self.atol, "reltol": self.rtol, "max_num_steps": 200_000}
+
+    def _grids(self) -> list[np.ndarray]:
+        return [np.linspace(0.0, 1.0, n + 1)[1:] for n in self.points]
+
+    def _build_chain(self, jit_opts: dict) -> ca.Function:
+        daes = self._phase_daes()
+        opts = {**self._options(), **jit_opts}
+        ints = [
+            ca.integrator(f"cc_{PHASES[k]}", "cvodes", daes[k], 0.0, list(grid), opts)
+            for k, grid in enumerate(self._grids())
+        ]
+        start, soc, eoc = self._transitions()
+        P = ca.MX.sym("P", len(self.parameter_names))
+        th0, th1 = self.angles(P)
+        bounds = [(_IVC, th0), (th0, th1), (th1, _EVO)]
+        x = start(P)
+        outs = []
+        for k, (ta, tb) in enumerate(bounds):
+            if k == 1:
+                x = soc(x, P, ta)
+            elif k == 2:
+                x = eoc(x, P, ta)
+            xf = ints[k](x0=x, p=ca.vertcat(P, ta, tb))["xf"]
+            outs.append(ca.horzcat(x, xf))
+            x = xf[:, -1]
+        summary = self._summary_function()(x, P)
+        return ca.Function(
+            "closed_cycle",
+            [P],
+            [*outs, ca.vertcat(th0, th1), summary],
+            ["P"],
+            ["x_compression", "x_combustion", "x_expansion", "angles", "summary"],
+        )
+
+    def _key(self) -> str:
+        h = hashlib.sha256()
+        for dae in self._phase_daes():
+            fn = ca.Function("f", [dae["x"], dae["t"], dae["p"]], [dae["ode"]])
+            h.update(fn.serialize().encode())
+        for fn in (*self._transitions(), self._summary_function()):
+            h.update(fn.serialize().encode())
+        h.update(repr((self.points, sorted(self._options().items()), ca.__version__)).encode())
+        return h.hexdigest()[:32]
+
+    @property
+    def function(self) -> ca.Function:
+        """``closed_cycle(P) -> (x_compression, x_combustion, x_expansion, angles, summary)``."""
+        if self._function is None:
+            if self.jit:
+                self._function, self.compile_time_s = cached_function(
+                    f"closed_cycle_{self.burn}", self._key(), self._build_chain
+                )
+            else:
+                self._function = self._build_chain({})
+        return self._function
+
+    def observers(self) -> list[ca.Function]:
+        """Per phase ``obs(x, θ, P) -> signals`` (SX), in :data:`OBSERVED` order."""
+        if self._observers is None:
+            P = ca.SX.sym("P", len(self.parameter_names))
+            q = self._unpack(P)
+            th = ca.SX.sym("theta")
+            fns = []
+            for k in range(3):
+                x = ca.SX.sym("x", self.state_size(k))
+                out = self._phase(k, q, th, x)
+                s, c = out["signals"], out["c"]
+                torque = (s["p"] - q["p_crankcase"]) * c["dV"]
+                e = self._energy_index(k)
+                vals = {**s, "V": c["V"], "dV": c["dV"], "W": x[e] * _E_S, "Q": x[e + 1] * _E_S}
+                vals["Q_chem"] = c["gas"].q_c * s["m_b"]
+                vals["torque"] = torque
+                fns.append(
+                    ca.Function(
+                        f"obs{k}", [x, th, P], [ca.vertcat(*(vals[n] for n in self.OBSERVED))]
+                    )
+                )
+            self._observers = fns
+        return self._observers
+
+    OBSERVED = (
+        "p", "T_u", "T_b", "x_b", "m_b", "V", "dV", "W", "Q", "Q_chem", "dQ_chem", "dQ_wall",
+        "torque", "U_t", "S_L", "r_flame",
+    )  # fmt: skip
+
+    # -- evaluation ------
+    def solve(self, geo: CylinderGeometry, cond: CycleConditions) -> ClosedCycleSolution:
+        """Run one closed cycle and evaluate every signal on the output grid."""
+        P = self.parameter_vector(geo, cond)
+        out = self.function(P)
+        return self.solution_from(P, [np.array(o) for o in out], geo, cond)
+
+    def solution_from(
+        self, P: np.ndarray, out: list[np.ndarray], geo: CylinderGeometry, cond: CycleConditions
+    ) -> ClosedCycleSolution:
+        """Assemble a :class:`ClosedCycleSolution` from the raw outputs of :attr:`function`."""
+        th0, th1 = (float(v) for v in np.ravel(out[3]))
+        bounds = [(_IVC, th0), (th0, th1), (th1, _EVO)]
+        thetas, phases, columns = [], [], []
+        for k, (ta, tb) in enumerate(bounds):
+            X = np.asarray(out[k])
+            tau = np.linspace(0.0, 1.0, X.shape[1])
+            theta = ta + tau * (tb - ta)
+            obs = self.observers()[k].map(X.shape[1])
+            vals = np.array(
+                obs(X, theta.reshape(1, -1), np.tile(P.reshape(-1, 1), (1, X.shape[1])))
+            )
+            thetas.append(theta)
+            phases.append(np.full(theta.size, k))
+            columns.append(vals)
+        values = np.hstack(columns)
+        signals = {n: values[i] for i, n in enumerate(self.OBSERVED)}
+        summary = dict(zip(self.SUMMARY, map(float, np.ravel(out[4])), strict=True))
+        summary |= {"theta_c0": th0, "theta_c1": th1, "x_b_evo": float(signals["x_b"][-1])}
+        if np.any(~np.isfinite(signals["p"])):
+            raise ParameterError(f"closed cycle did not integrate (non-finite pressure) for {cond}")
+        return ClosedCycleSolution(
+            np.concatenate(thetas), np.concatenate(phases), signals, summary, geo, cond
+        )
+
+
+def _u_burned(burned: thermo.FrozenBurnedGas | thermo.EquilibriumBurnedGas, T, p):
+    """Internal energy ``h − p v`` of the burned gas [J/kg]."""
+    h, _, _, v, _, _ = burned.properties(T, p)
+    return h - p * v
