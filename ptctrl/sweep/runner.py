@@ -1,0 +1,947 @@
+"""Run a sweep: evaluate every case on a local process pool or a Dask cluster.
+
+Tasks
+-----
+A task is a named evaluator that maps the values of one case to a fixed set of output
+columns (:data:`TASKS`):
+
+``converter-characteristic``
+    Steady-state characteristic of the converter between two torque sources
+    (:func:`ptctrl.analysis.converter_characteristic`). Variables: the converter's
+    parameters (``converter.A``, ``converter.alpha_t``, ...) and ``w_p`` [rad/s].
+    Options: ``w_p`` (200), ``speed_ratios`` (the characteristic's default grid),
+    ``friction``, ``reverse_angles``, ``tol``. Outputs: stall torque ratio and capacity
+    factor, coupling point, peak efficiency and its speed ratio.
+``operating-point`` (alias ``trim``)
+    A steady state (:class:`ptctrl.linearize.operating_point.TrimProblem`) of the
+    converter bench (``plant = "converter"``) or the powertrain (``"powertrain"``).
+    Options: ``plant``, ``variant``, ``engine``, ``modes``, ``hold`` (held states and
+    inputs with their values), ``free`` (inputs solved for), ``guess``, ``steady``,
+    ``outputs`` (signals reported; default the unknowns), ``tol``. Variables: the plant's
+    parameters and the held names. Outputs: the requested signals and ``residual``.
+``cycle``
+    A drive-cycle run of the powertrain with the baseline controller
+    (:func:`ptctrl.powertrain.run_cycle`). Options: ``cycle`` (a standard name or a CSV
+    file), ``start``, ``duration``, ``engine``, ``dt``, ``rtol``, ``atol``. Variables:
+    the powertrain's parameters and the controller weights ``driver.*``
+    (:class:`~ptctrl.controllers.DriverGains`), ``shift.*``, ``lockup.*`` and
+    ``calibration.*``. Outputs: the KPIs of :class:`~ptctrl.powertrain.CycleKpis` except
+    the wall-clock figures (so that tables are reproducible).
+
+Every case runs in a worker; an exception there is recorded in the case's row
+(``status = "failed"``, ``error_type``, ``error_message``) and never stops the sweep.
+Rows are in case order whatever the order of completion, so the table does not depend
+on the backend or the number of workers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+import uuid
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from ptctrl.errors import PtctrlError
+from ptctrl.sweep.spec import TABLE_SUFFIXES, SweepSpec, SweepSpecError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ptctrl.plant.plant import Plant
+
+__all__ = [
+    "STATUS_COLUMNS",
+    "TASKS",
+    "TASK_ALIASES",
+    "ConverterCharacteristicTask",
+    "CycleTask",
+    "OperatingPointTask",
+    "SweepResult",
+    "SweepTask",
+    "TaskVariable",
+    "default_output",
+    "evaluate_case",
+    "make_task",
+    "parquet_available",
+    "run_sweep",
+    "write_table",
+]
+
+#: Columns after the outputs: ``"ok"``/``"failed"``, exception type and message.
+STATUS_COLUMNS = ("status", "error_type", "error_message")
+
+_DASK_HINT = "pip install 'ptctrl[sweep]' (or: pip install 'dask[distributed]' tqdm)"
+
+
+# -- tasks ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TaskVariable:
+    """A variable a task accepts: its SI unit (``None``: no unit conversion) and a doc."""
+
+    unit: str | None
+    doc: str = ""
+
+
+class SweepTask:
+    """Base of the sweep tasks: validated options, variables, outputs, ``evaluate``.
+
+    Parameters
+    ----------
+    options
+        The spec's ``[options]`` table.
+    source
+        Spec file name for error messages.
+
+    Raises
+    ------
+    SweepSpecError
+        Unknown or invalid options (naming ``[options] <key>`` and the file).
+    """
+
+    #: Task name used in specs.
+    name: ClassVar[str] = ""
+    #: Known options and their defaults.
+    option_defaults: ClassVar[dict[str, Any]] = {}
+    #: Options that may name a file (resolved against the spec's folder).
+    path_options: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, options: Mapping[str, Any], source: str = "<sweep spec>") -> None:
+        self.source = source
+        for key in options:
+            if key not in self.option_defaults:
+                import difflib
+
+                close = difflib.get_close_matches(key, list(self.option_defaults), n=3)
+                hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                raise SweepSpecError(
+                    f"{source}: [options] unknown option '{key}' of task '{self.name}'{hint}; "
+                    f"known: {', '.join(self.option_defaults) or 'none'}"
+                )
+        self.options = {**self.option_defaults, **options}
+
+    @classmethod
+    def resolve_paths(cls, options: dict[str, Any], base: Path) -> dict[str, Any]:
+        """Options with relative file names of :attr:`path_options` made absolute
+        against ``base`` (when such a file exists there)."""
+        out = dict(options)
+        for key in cls.path_options:
+            value = out.get(key)
+            if isinstance(value, str) and not Path(value).is_absolute():
+                candidate = base / value
+                if candidate.is_file():
+                    out[key] = str(candidate.resolve())
+        return out
+
+    def variables(self) -> dict[str, TaskVariable]:
+        """Variables a case may set, by name."""
+        raise NotImplementedError
+
+    def outputs(self) -> tuple[str, ...]:
+        """Output columns, in table order."""
+        raise NotImplementedError
+
+    def evaluate(self, values: Mapping[str, float]) -> dict[str, float]:
+        """Outputs of one case (``values``: variables by name, SI)."""
+        raise NotImplementedError
+
+    # -- option helpers ---------------------------------------------------------------------
+    def _error(self, key: str, message: str) -> SweepSpecError:
+        return SweepSpecError(f"{self.source}: [options] {key}: {message}")
+
+    def _float(self, key: str, *, positive: bool = False) -> float:
+        value = self.options[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self._error(key, f"must be a number, not {value!r}")
+        value = float(value)
+        if not math.isfinite(value) or (positive and value <= 0.0):
+            raise self._error(key, f"must be {'positive and ' if positive else ''}finite")
+        return value
+
+    def _str(self, key: str, choices: Sequence[str] | None = None) -> str:
+        value = self.options[key]
+        if not isinstance(value, str):
+            raise self._error(key, f"must be a string, not {value!r}")
+        if choices is not None and value not in choices:
+            raise self._error(key, f"{value!r} is not one of {', '.join(choices)}")
+        return value
+
+    def _table(self, key: str) -> dict[str, Any]:
+        value = self.options[key]
+        if not isinstance(value, Mapping):
+            raise self._error(key, f"must be a table, not {value!r}")
+        return _flatten(value)
+
+    def _names(self, key: str) -> list[str] | None:
+        value = self.options[key]
+        if value is None:
+            return None
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise self._error(key, f"must be a list of names, not {value!r}")
+        return list(value)
+
+
+def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested TOML tables of dotted keys as one level of ``"a.b.c"`` keys."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _plant_variables(plant: Plant) -> dict[str, TaskVariable]:
+    return {
+        p.path: TaskVariable(p.unit, p.declaration.doc or "plant parameter")
+        for p in plant.parameters
+    }
+
+
+def _path_unit(plant: Plant, path: str) -> str | None:
+    """SI unit of a state, algebraic variable, port variable or input of ``plant``."""
+    if path in plant.input_units:
+        return plant.input_units[path]
+    component, _, rest = path.partition(".")
+    comp = plant.components.get(component)
+    if comp is None:
+        return None
+    if rest in comp.variables:
+        return comp.variables[rest].unit
+    port_name, _, var = rest.partition(".")
+    port = comp.ports.get(port_name)
+    if port is None:
+        return None
+    if not var:
+        return getattr(port, "unit", None)
+    if var in ("w", "v"):
+        return getattr(port, "across_unit", None)
+    if var in ("tau", "f"):
+        return getattr(port, "through_unit", None)
+    return None
+
+
+class ConverterCharacteristicTask(SweepTask):
+    """Stall TR and K, coupling point and peak efficiency of the converter per case."""
+
+    name = "converter-characteristic"
+    option_defaults: ClassVar[dict[str, Any]] = {
+        "w_p": 200.0,
+        "speed_ratios": None,
+        "friction": "deur",
+        "reverse_angles": "physical",
+        "tol": 1e-9,
+    }
+    OUTPUTS = (
+        "stall_torque_ratio",
+        "stall_capacity_factor",
+        "coupling_point",
+        "peak_efficiency",
+        "peak_efficiency_speed_ratio",
+    )
+
+    def __init__(self, options: Mapping[str, Any], source: str = "<sweep spec>") -> None:
+        super().__init__(options, source)
+        from ptctrl.plant.converter.benches import converter_between_torque_sources
+
+        self.w_p = self._float("w_p", positive=True)
+        self.tol = self._float("tol", positive=True)
+        self.friction = self._str("friction", ("deur", "hrovat_tobler"))
+        self.reverse_angles = self._str("reverse_angles", ("physical", "thesis"))
+        ratios = self.options["speed_ratios"]
+        if ratios is not None:
+            if not isinstance(ratios, list) or not ratios:
+                raise self._error("speed_ratios", "must be a non-empty list of speed ratios")
+            for value in ratios:
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    raise self._error("speed_ratios", f"{value!r} is not a number")
+            ratios = [float(v) for v in ratios]
+        self.speed_ratios = ratios
+        self.plant = converter_between_torque_sources(
+            friction=self.friction, reverse_angles=self.reverse_angles
+        )
+
+    def variables(self) -> dict[str, TaskVariable]:
+        out = _plant_variables(self.plant)
+        out["w_p"] = TaskVariable("rad/s", "pump speed held at every speed ratio")
+        return out
+
+    def outputs(self) -> tuple[str, ...]:
+        return self.OUTPUTS
+
+    def evaluate(self, values: Mapping[str, float]) -> dict[str, float]:
+        from ptctrl.analysis.converter_characteristic import converter_characteristic
+
+        params = {k: v for k, v in values.items() if k != "w_p"}
+        ch = converter_characteristic(
+            params,
+            self.speed_ratios,
+            w_p=float(values.get("w_p", self.w_p)),
+            friction=self.friction,
+            reverse_angles=self.reverse_angles,
+            tol=self.tol,
+        )
+        return {name: float(getattr(ch, name)) for name in self.OUTPUTS}
+
+
+def _build_plant(kind: str, variant: str, engine: str) -> tuple[Plant, dict[str, float]]:
+    """The task plant and its base parameter values (the powertrain's data files)."""
+    if kind == "converter":
+        from ptctrl.plant.converter.benches import converter_between_torque_sources
+
+        return converter_between_torque_sources(variant=variant), {}
+    from ptctrl.powertrain import build_powertrain, default_parameters
+
+    return build_powertrain(engine, converter_variant=variant), default_parameters(engine).to_dict()
+
+
+class OperatingPointTask(SweepTask):
+    """A steady state of the converter bench or the powertrain per case."""
+
+    name = "operating-point"
+    option_defaults: ClassVar[dict[str, Any]] = {
+        "plant": "converter",
+        "variant": "hybrid",
+        "engine": "mvem",
+        "modes": {},
+        "hold": {},
+        "free": [],
+        "guess": {},
+        "steady": None,
+        "outputs": None,
+        "tol": 1e-9,
+    }
+    PLANTS = ("converter", "powertrain")
+
+    def __init__(self, options: Mapping[str, Any], source: str = "<sweep spec>") -> None:
+        super().__init__(options, source)
+        from ptctrl.linearize.operating_point import TrimProblem
+
+        kind = self._str("plant", self.PLANTS)
+        variant = self._str("variant", ("hybrid", "smooth"))
+        engine = self._str("engine")
+        self.tol = self._float("tol", positive=True)
+        modes = {k: str(v) for k, v in self._table("modes").items()}
+        self.hold = {}
+        for key, value in self._table("hold").items():
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise self._error("hold", f"{key}: {value!r} is not a number")
+            self.hold[key] = float(value)
+        self.guess = {}
+        for key, value in self._table("guess").items():
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise self._error("guess", f"{key}: {value!r} is not a number")
+            self.guess[key] = float(value)
+        free = self._names("free") or []
+        steady = self._names("steady")
+        try:
+            self.plant, self.base = _build_plant(kind, variant, engine)
+            self.problem = TrimProblem(
+                self.plant, modes=modes, fix=list(self.hold), free=free, steady=steady
+            )
+        except PtctrlError as exc:
+            raise SweepSpecError(f"{source}: [options] {exc}") from None
+        dae = self.problem.dae
+        available = {*dae.x_names, *dae.z_names, *dae.u_names, *dae.y_names, *dae.signal_names}
+        outputs = self._names("outputs")
+        if outputs is None:
+            outputs = list(self.problem.unknown_names)
+        for name in outputs:
+            if name not in available:
+                raise self._error("outputs", f"'{name}' is not a signal of mode {dae.mode}")
+            if name in ("residual", "case", *STATUS_COLUMNS):
+                raise self._error("outputs", f"'{name}' is a reserved column name")
+        self.signal_outputs = tuple(outputs)
+
+    def variables(self) -> dict[str, TaskVariable]:
+        out = _plant_variables(self.plant)
+        for name in self.hold:
+            out[name] = TaskVariable(_path_unit(self.plant, name), "held state or input")
+        return out
+
+    def outputs(self) -> tuple[str, ...]:
+        return (*self.signal_outputs, "residual")
+
+    def evaluate(self, values: Mapping[str, float]) -> dict[str, float]:
+        held = dict(self.hold)
+        params = dict(self.base)
+        for name, value in values.items():
+            if name in held:
+                held[name] = float(value)
+            else:
+                params[name] = float(value)
+        p = self.plant.parameter_vector(params, source="sweep case")
+        point = self.problem.solve(held, p, self.guess, self.tol)
+        out = {name: float(point[name]) for name in self.signal_outputs}
+        out["residual"] = float(point.residual)
+        return out
+
+
+def _controller_fields() -> dict[str, tuple[type, tuple[str, ...]]]:
+    from ptctrl.controllers import DriverGains, EngineCalibration, LockupSchedule, ShiftSchedule
+
+    groups: dict[str, tuple[type, tuple[str, ...]]] = {}
+    for prefix, cls in (
+        ("driver", DriverGains),
+        ("shift", ShiftSchedule),
+        ("lockup", LockupSchedule),
+        ("calibration", EngineCalibration),
+    ):
+        names = tuple(
+            f.name
+            for f in dataclasses.fields(cls)
+            if not f.name.startswith("_") and isinstance(f.default, float)
+        )
+        groups[prefix] = (cls, names)
+    return groups
+
+
+class CycleTask(SweepTask):
+    """KPIs of a drive-cycle run with parameter and controller-weight overrides."""
+
+    name = "cycle"
+    option_defaults: ClassVar[dict[str, Any]] = {
+        "cycle": "udds",
+        "start": 0.0,
+        "duration": None,
+        "engine": "mvem",
+        "dt": 0.1,
+        "rtol": 1e-6,
+        "atol": 1e-8,
+    }
+    path_options = ("cycle",)
+    OUTPUTS = (
+        "distance_km",
+        "fuel_g",
+        "fuel_l_per_100km",
+        "speed_rms_error_kmh",
+        "speed_max_error_kmh",
+        "within_2kmh_fraction",
+        "shifts",
+        "jerk_rms_m_s3",
+        "energy_balance_residual",
+    )
+    #: Units of the controller weights that have an SI unit (the others take none).
+    CONTROLLER_UNITS: ClassVar[dict[str, str]] = {
+        "driver.preview_s": "s",
+        "driver.force_full_pedal": "N",
+        "driver.brake_force_full": "N",
+        "driver.coast_force": "N",
+        "shift.min_dwell_s": "s",
+        "lockup.capacity": "N*m",
+        "calibration.spark_offset": "rad",
+        "calibration.egr_area": "m^2",
+    }
+
+    def __init__(self, options: Mapping[str, Any], source: str = "<sweep spec>") -> None:
+        super().__init__(options, source)
+        from ptctrl.cycles import load_cycle
+        from ptctrl.powertrain import ENGINES, build_powertrain
+
+        engine = self._str("engine", ENGINES)
+        self.engine = engine
+        self.dt = self._float("dt", positive=True)
+        self.rtol = self._float("rtol", positive=True)
+        self.atol = self._float("atol", positive=True)
+        start = self._float("start")
+        cycle_name = self._str("cycle")
+        try:
+            cycle = load_cycle(cycle_name)
+            if self.options["duration"] is not None or start != 0.0:
+                duration = (
+                    self._float("duration", positive=True)
+                    if self.options["duration"] is not None
+                    else cycle.duration - start
+                )
+                cycle = cycle.segment(start, duration)
+        except PtctrlError as exc:
+            raise SweepSpecError(f"{source}: [options] cycle: {exc}") from None
+        self.cycle = cycle
+        self.plant = build_powertrain(engine)
+        self.groups = _controller_fields()
+
+    def variables(self) -> dict[str, TaskVariable]:
+        out = _plant_variables(self.plant)
+        for prefix, (cls, names) in self.groups.items():
+            for name in names:
+                path = f"{prefix}.{name}"
+                out[path] = TaskVariable(
+                    self.CONTROLLER_UNITS.get(path), f"{cls.__name__}.{name} (controller)"
+                )
+        return out
+
+    def outputs(self) -> tuple[str, ...]:
+        return self.OUTPUTS
+
+    def evaluate(self, values: Mapping[str, float]) -> dict[str, float]:
+        from ptctrl.powertrain import baseline_controller, default_parameters, run_cycle
+        from ptctrl.sim import SolverOptions
+
+        params: dict[str, float] = {}
+        overrides: dict[str, dict[str, float]] = {prefix: {} for prefix in self.groups}
+        for name, value in values.items():
+            prefix, _, rest = name.partition(".")
+            if prefix in self.groups and rest in self.groups[prefix][1]:
+                overrides[prefix][rest] = float(value)
+            else:
+                params[name] = float(value)
+        merged = default_parameters(self.engine, params)
+        base = baseline_controller(self.cycle, merged)
+        controller = dataclasses.replace(
+            base,
+            gains=dataclasses.replace(base.gains, **overrides["driver"]),
+            shift=dataclasses.replace(base.shift, **overrides["shift"]),
+            lockup=(
+                dataclasses.replace(base.lockup, **overrides["lockup"])
+                if base.lockup is not None
+                else None
+            ),
+            calibration=dataclasses.replace(base.calibration, **overrides["calibration"]),
+        )
+        run = run_cycle(
+            self.cycle,
+            params=params,
+            engine=self.engine,
+            controller=controller,
+            plant=self.plant,
+            dt=self.dt,
+            options=SolverOptions(rtol=self.rtol, atol=self.atol),
+        )
+        kpis = run.kpis.to_dict()
+        return {name: float(kpis[name]) for name in self.OUTPUTS}
+
+
+#: Tasks by name.
+TASKS: dict[str, type[SweepTask]] = {
+    ConverterCharacteristicTask.name: ConverterCharacteristicTask,
+    OperatingPointTask.name: OperatingPointTask,
+    CycleTask.name: CycleTask,
+}
+
+#: Other names of tasks.
+TASK_ALIASES = {"trim": OperatingPointTask.name}
+
+_TASK_CACHE: dict[tuple[str, str], SweepTask] = {}
+
+
+def make_task(name: str, options: Mapping[str, Any], *, source: str = "<sweep spec>") -> SweepTask:
+    """The task ``name`` with ``options``, built once per process and cached.
+
+    Raises
+    ------
+    SweepSpecError
+        Unknown task or invalid options.
+    """
+    name = TASK_ALIASES.get(name, name)
+    if name not in TASKS:
+        raise SweepSpecError(f"{source}: task: unknown task '{name}'; known: {', '.join(TASKS)}")
+    key = (name, json.dumps(options, sort_keys=True, default=str))
+    if key not in _TASK_CACHE:
+        _TASK_CACHE[key] = TASKS[name](options, source)
+    return _TASK_CACHE[key]
+
+
+# -- one case ---------------------------------------------------------------------------------
+def _one_line(text: str) -> str:
+    return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
+def evaluate_case(
+    task: str, options: Mapping[str, Any], index: int, values: Mapping[str, float]
+) -> dict[str, Any]:
+    """Evaluate one case in a worker; never raises.
+
+    Parameters
+    ----------
+    task, options
+        Task name and options (the task is built once per worker process).
+    index
+        Case number (returned with the result).
+    values
+        The case's variables by name (SI).
+
+    Returns
+    -------
+    dict
+        ``{"case", "status", "outputs", "error_type", "error_message"}``; ``status`` is
+        ``"ok"`` or ``"failed"`` (any exception, with its type name and message).
+    """
+    try:
+        outputs = make_task(task, options).evaluate(values)
+        return {
+            "case": index,
+            "status": "ok",
+            "outputs": {k: float(v) for k, v in outputs.items()},
+            "error_type": "",
+            "error_message": "",
+        }
+    except Exception as exc:  # recorded per case, never fatal
+        return _failure(index, exc)
+
+
+def _failure(index: int, exc: BaseException) -> dict[str, Any]:
+    return {
+        "case": index,
+        "status": "failed",
+        "outputs": {},
+        "error_type": type(exc).__name__,
+        "error_message": _one_line(str(exc)) or repr(exc),
+    }
+
+
+# -- progress ---------------------------------------------------------------------------------
+class _NoProgress:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress_bar(progress: bool | None, total: int, desc: str) -> Any:
+    """A tqdm bar on stderr; ``None``: only if tqdm is installed and stderr is a terminal."""
+    if progress is False:
+        return _NoProgress()
+    available = importlib.util.find_spec("tqdm") is not None
+    if progress is None and not (available and sys.stderr.isatty()):
+        return _NoProgress()
+    if not available:
+        raise PtctrlError(f"the progress bar needs tqdm: {_DASK_HINT}")
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="case", file=sys.stderr, dynamic_ncols=True)
+
+
+# -- backends ---------------------------------------------------------------------------------
+def _default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+Payload = tuple[str, dict[str, Any], int, dict[str, float]]
+
+
+def _run_in_process(payloads: Sequence[Payload], bar: Any) -> list[dict[str, Any]]:
+    results = []
+    for payload in payloads:
+        results.append(evaluate_case(*payload))
+        bar.update(1)
+    return results
+
+
+#: Modules the fork server imports once, so that workers start with them loaded.
+_PRELOAD = ("__main__", "ptctrl.sweep.runner", "ptctrl.analysis.converter_characteristic")
+
+
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """Start method of the local pool: a fork server where there is one, else spawn.
+
+    Workers never fork the calling process (which may run threads, e.g. a Dask client),
+    and the fork server imports ptctrl once instead of once per worker.
+    """
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(list(_PRELOAD))
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+def _run_local(payloads: Sequence[Payload], workers: int, bar: Any) -> list[dict[str, Any]]:
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    results: list[dict[str, Any] | None] = [None] * len(payloads)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context())
+    try:
+        futures = {pool.submit(evaluate_case, *p): n for n, p in enumerate(payloads)}
+        for future in as_completed(futures):
+            n = futures[future]
+            try:
+                results[n] = future.result()
+            except Exception as exc:  # a worker died (BrokenProcessPool) or unpicklable
+                results[n] = _failure(payloads[n][2], exc)
+            bar.update(1)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    return [r for r in results if r is not None]
+
+
+def _import_distributed() -> Any:
+    try:
+        import distributed
+    except ImportError:
+        raise PtctrlError(f"--scheduler needs dask.distributed: {_DASK_HINT}") from None
+    return distributed
+
+
+def _run_dask(
+    scheduler: Any, payloads: Sequence[Payload], bar: Any, timeout: float
+) -> tuple[list[dict[str, Any]], int, str]:
+    distributed = _import_distributed()
+    own = isinstance(scheduler, str)
+    if own:
+        try:
+            client = distributed.Client(scheduler, timeout=timeout, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise PtctrlError(
+                f"cannot connect to the Dask scheduler at {scheduler}: {_one_line(str(exc))}"
+            ) from None
+    else:
+        client = scheduler
+    try:
+        address = str(client.scheduler.address)
+        n_workers = len(client.scheduler_info().get("workers", {}))
+        prefix = f"ptctrl-sweep-{uuid.uuid4().hex[:12]}"
+        futures = [
+            client.submit(evaluate_case, *p, key=f"{prefix}-{n}", pure=False)
+            for n, p in enumerate(payloads)
+        ]
+        position = {f.key: n for n, f in enumerate(futures)}
+        results: list[dict[str, Any] | None] = [None] * len(payloads)
+        for future in distributed.as_completed(futures, loop=client.loop):
+            n = position[future.key]
+            try:
+                results[n] = future.result()
+            except Exception as exc:  # KilledWorker, unpicklable result, worker import error
+                results[n] = _failure(payloads[n][2], exc)
+            bar.update(1)
+        return [r for r in results if r is not None], n_workers, address
+    finally:
+        if own:
+            client.close()
+
+
+# -- the result -------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class SweepResult:
+    """The table of a sweep and how it was run.
+
+    Attributes
+    ----------
+    spec
+        The sweep.
+    table
+        One row per case in case order: ``case``, the swept variables (SI), the task's
+        outputs (NaN where the case failed), ``status``, ``error_type``,
+        ``error_message``.
+    backend
+        ``"local"`` (process pool), ``"in-process"`` or ``"dask"``.
+    workers
+        Worker processes used.
+    wall_time_s
+        Wall-clock time of the whole sweep [s].
+    scheduler
+        Address of the Dask scheduler (``""`` otherwise).
+    """
+
+    spec: SweepSpec
+    table: pd.DataFrame
+    backend: str
+    workers: int
+    wall_time_s: float
+    scheduler: str = ""
+    outputs: tuple[str, ...] = field(default=())
+
+    @property
+    def n_cases(self) -> int:
+        return len(self.table)
+
+    @property
+    def n_failed(self) -> int:
+        return int((self.table["status"] != "ok").sum())
+
+    @property
+    def n_ok(self) -> int:
+        return self.n_cases - self.n_failed
+
+    def failures(self) -> pd.DataFrame:
+        """Rows of the failed cases."""
+        return self.table[self.table["status"] != "ok"]
+
+    def write(self, path: str | os.PathLike[str] | None = None) -> Path:
+        """Write the table (CSV or Parquet by suffix; default :func:`default_output`)."""
+        return write_table(self.table, Path(path) if path else default_output(self.spec))
+
+    def summary(self) -> dict[str, Any]:
+        """Plain-data summary (for JSON): counts, backend, timing, failures by type."""
+        by_type: dict[str, int] = {}
+        for name in self.failures()["error_type"]:
+            by_type[name] = by_type.get(name, 0) + 1
+        return {
+            **self.spec.to_dict(),
+            "ok": self.n_ok,
+            "failed": self.n_failed,
+            "failures_by_type": by_type,
+            "backend": self.backend,
+            "scheduler": self.scheduler or None,
+            "workers": self.workers,
+            "wall_time_s": self.wall_time_s,
+            "outputs": list(self.outputs),
+        }
+
+    def records(self) -> list[dict[str, Any]]:
+        """Rows as JSON-ready dicts (NaN as ``None``)."""
+        out = []
+        for row in self.table.to_dict(orient="records"):
+            out.append(
+                {
+                    k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                    for k, v in row.items()
+                }
+            )
+        return out
+
+
+def parquet_available() -> bool:
+    """True if pandas can write Parquet here (pyarrow or fastparquet installed)."""
+    return any(importlib.util.find_spec(m) is not None for m in ("pyarrow", "fastparquet"))
+
+
+def default_output(spec: SweepSpec) -> Path:
+    """The spec's ``output``, else ``<spec name>.parquet`` (with pyarrow) or ``.csv``."""
+    if spec.output is not None:
+        return spec.output
+    stem = spec.path.stem if spec.path is not None else "sweep"
+    return Path(f"{stem}.parquet" if parquet_available() else f"{stem}.csv")
+
+
+def write_table(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
+    """Write ``table`` as CSV (``.csv``) or Parquet (``.parquet``, ``.pq``).
+
+    Raises
+    ------
+    PtctrlError
+        Unknown suffix, or Parquet without pyarrow/fastparquet.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in TABLE_SUFFIXES:
+        raise PtctrlError(
+            f"{path}: unknown table format {suffix or '(none)'!r}; use {', '.join(TABLE_SUFFIXES)}"
+        )
+    if suffix != ".csv" and not parquet_available():
+        raise PtctrlError(f"{path}: writing Parquet needs pyarrow (pip install pyarrow)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if suffix == ".csv":
+        table.to_csv(path, index=False)
+    else:
+        table.to_parquet(path, index=False)
+    return path
+
+
+def _table(
+    spec: SweepSpec,
+    swept: Sequence[Mapping[str, float]],
+    outputs: Sequence[str],
+    results: Sequence[Mapping[str, Any]],
+) -> pd.DataFrame:
+    import numpy as np
+    import pandas as pd
+
+    by_case = {int(r["case"]): r for r in results}
+    n = len(swept)
+    columns: dict[str, Any] = {"case": np.arange(n, dtype=np.int64)}
+    for name in spec.variable_names:
+        columns[name] = np.array([s[name] for s in swept], dtype=float)
+    for name in outputs:
+        columns[name] = np.array(
+            [by_case[i]["outputs"].get(name, math.nan) for i in range(n)], dtype=float
+        )
+    for name in STATUS_COLUMNS:
+        columns[name] = [str(by_case[i][name]) for i in range(n)]
+    return pd.DataFrame(columns)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    *,
+    scheduler: Any = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+    connect_timeout: float = 10.0,
+) -> SweepResult:
+    """Run every case of ``spec`` and gather one table.
+
+    Parameters
+    ----------
+    spec
+        The sweep (:func:`~ptctrl.sweep.spec.load_sweep_spec`).
+    scheduler
+        Address of an existing Dask scheduler (``"tcp://10.0.0.5:8786"``) or a
+        ``distributed.Client``; ``None`` runs on a local process pool.
+    workers
+        Local pool size (default: the CPUs available, at most the number of cases);
+        ``0`` evaluates the cases in this process, one after the other. Ignored with a
+        scheduler (the cluster has its own workers).
+    progress
+        Show a tqdm progress bar on stderr; ``None``: when tqdm is installed and stderr
+        is a terminal.
+    connect_timeout
+        Seconds to wait for the Dask scheduler.
+
+    Returns
+    -------
+    SweepResult
+        The table in case order; failures are rows with ``status = "failed"``.
+
+    Raises
+    ------
+    PtctrlError
+        The Dask scheduler cannot be reached, dask/tqdm is missing where needed, or the
+        task cannot be built.
+
+    Notes
+    -----
+    The local pool starts its workers from a fork server (spawned processes where there
+    is none), never by forking the caller; as with any ``multiprocessing`` code, a
+    script that calls this at import time needs an ``if __name__ == "__main__":`` guard.
+    On a Dask cluster, every worker needs ptctrl installed; use one thread per worker
+    (``--nthreads 1``) so that cases do not compete for the GIL. Tables are identical on
+    every backend: each case is evaluated on its own, in a fresh or reused worker, by the
+    same deterministic code.
+    """
+    task = make_task(spec.task, spec.options, source=spec.source)
+    outputs = task.outputs()
+    swept = spec.swept_values()
+    payloads: list[Payload] = [
+        (spec.task, dict(spec.options), n, {**spec.fixed, **values})
+        for n, values in enumerate(swept)
+    ]
+    bar = _progress_bar(progress, len(payloads), spec.title[:32])
+    t0 = time.perf_counter()
+    address = ""
+    try:
+        if scheduler is not None:
+            results, n_workers, address = _run_dask(scheduler, payloads, bar, connect_timeout)
+            backend = "dask"
+        elif workers == 0 or not payloads:
+            results, n_workers, backend = _run_in_process(payloads, bar), 0, "in-process"
+        else:
+            if workers is not None and workers < 0:
+                raise PtctrlError(f"workers must be >= 0, not {workers}")
+            n_workers = min(workers or _default_workers(), len(payloads))
+            results, backend = _run_local(payloads, n_workers, bar), "local"
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    return SweepResult(
+        spec=spec,
+        table=_table(spec, swept, outputs, results),
+        backend=backend,
+        workers=n_workers,
+        wall_time_s=wall,
+        scheduler=address,
+        outputs=tuple(outputs),
+    )
