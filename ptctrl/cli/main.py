@@ -13,13 +13,13 @@ import sys
 from collections.abc import Sequence
 
 import ptctrl
-from ptctrl.cli import demo, engine, params, report, simulate, study, sweep, tc
+from ptctrl.cli import demo, engine, export, params, report, simulate, study, sweep, tc
 from ptctrl.errors import PtctrlError
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Command modules, each exposing ``register(subparsers)``.
-COMMANDS = (demo, params, simulate, study, tc, report, sweep, engine)
+COMMANDS = (demo, params, simulate, study, tc, report, sweep, export, engine)
 
 EPILOG = """\
 exit codes:

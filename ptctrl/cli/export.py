@@ -1,0 +1,148 @@
+"""``ptctrl export fmu``: an assembled plant as an FMI 2.0 model-exchange FMU."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ptctrl.cli.common import add_parameter_options, parameter_overrides
+from ptctrl.errors import PtctrlError
+
+__all__ = ["PLANTS", "register"]
+
+#: Plants the command can export.
+PLANTS = ("converter", "powertrain")
+
+EXAMPLE = """\
+examples:
+  ptctrl export fmu --plant converter --variant smooth --out converter_smooth.fmu
+  ptctrl export fmu --plant converter --mode converter.stator=locked --out tc_locked.fmu
+  ptctrl export fmu --plant converter --set converter.A=0.0105 --x0 converter.w_p=150 \\
+      --input pump_torque.tau=100 --out tc.fmu --json
+  ptctrl export fmu --plant powertrain --mode gearbox.gear=2 --out powertrain_gear2.fmu
+
+Writes an FMI 2.0 model-exchange FMU (binaries/linux64, sources included) of ONE mode
+combination of the plant: the converter between two torque sources (inputs
+pump_torque.tau and turbine_torque.tau; --variant hybrid has the stator modes locked and
+free, smooth has none) or the sedan powertrain (default data files). The FMU does not
+switch modes (no event indicators). Variables are named by their ptctrl paths;
+parameters (--params/--set give their start values) are fixed after initialization.
+Needs a C compiler (gcc, or $CC) and the FMI 2.0 headers from FMPy
+(pip install 'ptctrl[fmu]') or $PTCTRL_FMI2_INCLUDE.
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``export`` command and its ``fmu`` subcommand."""
+    parser = subparsers.add_parser(
+        "export",
+        help="export a plant to other tools (FMI 2.0 FMU)",
+        description="Export an assembled plant.",
+        epilog=EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    verbs = parser.add_subparsers(title="subcommands", metavar="SUBCOMMAND", required=True)
+    fmu = verbs.add_parser(
+        "fmu",
+        help="FMI 2.0 model-exchange FMU of one mode combination",
+        description="Export one mode combination of a plant as an FMI 2.0 model-exchange FMU.",
+        epilog=EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    fmu.add_argument("--plant", required=True, choices=PLANTS, help="plant to export")
+    fmu.add_argument(
+        "--variant",
+        default="hybrid",
+        choices=("hybrid", "smooth"),
+        help="converter variant (default hybrid: one stator mode per FMU)",
+    )
+    fmu.add_argument("--engine", default="mvem", help="powertrain engine variant (default mvem)")
+    fmu.add_argument(
+        "--mode",
+        dest="modes",
+        action="append",
+        default=[],
+        metavar="PATH=VALUE",
+        help="mode of the FMU, e.g. converter.stator=free (repeatable; defaults otherwise)",
+    )
+    fmu.add_argument(
+        "--x0",
+        action="append",
+        default=[],
+        metavar="STATE=VALUE",
+        help="start value of a state [SI], e.g. converter.w_p=150 (repeatable)",
+    )
+    fmu.add_argument(
+        "--input",
+        dest="inputs",
+        action="append",
+        default=[],
+        metavar="INPUT=VALUE",
+        help="start value of an input [SI] (repeatable; default 0)",
+    )
+    fmu.add_argument("--out", required=True, type=Path, metavar="FILE.fmu", help="FMU to write")
+    fmu.add_argument("--json", action="store_true", help="print what was exported as JSON")
+    add_parameter_options(fmu)
+    fmu.set_defaults(func=_run_fmu)
+
+
+def _pairs(items: list[str], option: str, *, numeric: bool) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for text in items:
+        key, sep, value = text.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise PtctrlError(f"{option} {text!r}: expected NAME=VALUE")
+        if numeric:
+            try:
+                out[key.strip()] = float(value)
+            except ValueError:
+                raise PtctrlError(f"{option} {text!r}: {value!r} is not a number") from None
+        else:
+            out[key.strip()] = value.strip()
+    return out
+
+
+def _run_fmu(args: argparse.Namespace) -> int:
+    from ptctrl.export import export_fmu
+
+    overrides = parameter_overrides(args)
+    if args.plant == "converter":
+        from ptctrl.plant.converter.benches import converter_between_torque_sources
+
+        plant = converter_between_torque_sources(variant=args.variant)
+        params = overrides
+    else:
+        from ptctrl.powertrain import build_powertrain, default_parameters
+
+        plant = build_powertrain(args.engine, converter_variant=args.variant)
+        params = default_parameters(args.engine, dict(overrides) or None)
+    result = export_fmu(
+        plant,
+        args.out,
+        modes=_pairs(args.modes, "--mode", numeric=False),  # type: ignore[arg-type]
+        params=params,
+        x0=_pairs(args.x0, "--x0", numeric=True),  # type: ignore[arg-type]
+        inputs=_pairs(args.inputs, "--input", numeric=True),  # type: ignore[arg-type]
+        model_name=(
+            f"ptctrl converter bench ({args.variant})"
+            if args.plant == "converter"
+            else f"ptctrl powertrain ({args.engine}, {args.variant} converter)"
+        ),
+    )
+    if args.json:
+        print(json.dumps(result.to_json_dict(), indent=2))
+        return 0
+    modes = ", ".join(f"{k}={v}" for k, v in result.modes.items()) or "none"
+    print(f"wrote {result.path} (FMI 2.0 model exchange, {result.platform})")
+    print(f"  model identifier  {result.model_identifier}")
+    print(f"  modes             {modes}")
+    print(f"  states            {', '.join(result.states)}")
+    print(f"  inputs            {', '.join(result.inputs) or 'none'}")
+    print(f"  outputs           {len(result.outputs)} signals")
+    print(f"  parameters        {len(result.parameters)} (fixed after initialization)")
+    if result.ignored_guards:
+        print(f"  not modelled      mode changes {', '.join(result.ignored_guards)}")
+    if result.skipped_outputs:
+        print(f"  not exported      {', '.join(result.skipped_outputs)} (named like a parameter)")
+    return 0
