@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ptctrl.plant.engine.cylinder.burned_kinetics import kinetics_available
 from ptctrl.plant.engine.cylinder.closed_cycle import (
     BlizardKeckLaw,
     ClosedCycleModel,
@@ -227,10 +228,15 @@ class EngineCycleResult:
 
 @functools.lru_cache(maxsize=16)
 def cycle_model(
-    burn: str = "wiebe", burned_gas: str = "equilibrium", rtol: float = 1e-8
+    burn: str = "wiebe",
+    burned_gas: str = "equilibrium",
+    emissions: bool = False,
+    rtol: float = 1e-8,
 ) -> ClosedCycleModel:
     """A (cached) :class:`ClosedCycleModel` with reference tolerances."""
-    return ClosedCycleModel(burn, burned_gas=burned_gas, rtol=rtol, atol=rtol * 1e-2)
+    return ClosedCycleModel(
+        burn, burned_gas=burned_gas, emissions=emissions, rtol=rtol, atol=rtol * 1e-2
+    )
 
 
 def engine_cycle(
@@ -246,6 +252,7 @@ def engine_cycle(
     T_wall: float = 473.0,
     phi: float = 1.0,
     burned_gas: str = "equilibrium",
+    emissions: bool | None = None,
     geometry: CylinderGeometry | None = None,
     conditions: dict[str, float] | None = None,
 ) -> EngineCycleResult:
@@ -270,6 +277,9 @@ def engine_cycle(
     burned_gas
         ``"equilibrium"`` (dissociating products; reproduces the notes' sanity figures)
         or ``"frozen"`` (``γ_b(T)`` of 4.16).
+    emissions
+        Integrate the kinetic NO and CO (``no_ppm``, ``co_ppm`` at EVO); default: when
+        the emissions package is available.
     geometry
         Cylinder geometry (default Table 4.1).
     conditions
@@ -297,5 +307,7 @@ def engine_cycle(
         **(conditions or {}),
     )
     cond.validate()
-    model = cycle_model(burn, burned_gas)
+    if emissions is None:
+        emissions = kinetics_available()
+    model = cycle_model(burn, burned_gas, bool(emissions))
     return EngineCycleResult.from_solution(model.solve(geometry or CylinderGeometry(), cond))

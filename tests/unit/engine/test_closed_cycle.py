@@ -2,6 +2,7 @@
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -75,7 +76,9 @@ def test_compression_without_heat_transfer_is_isentropic():
     R_u = float(gas.R_u)
     T = p * V / (0.5e-3 * R_u)
     grid = np.linspace(T[0], T[-1], 4001)
-    cv = np.array([float(gas.cp_u(t)) - R_u for t in grid])
+    T_sym = ca.SX.sym("T")
+    cp = ca.Function("cp", [T_sym], [gas.cp_u(T_sym)]).map(grid.size)
+    cv = np.array(cp(grid)).ravel() - R_u
     lhs = np.trapezoid(cv / grid, grid)
     assert lhs == pytest.approx(-R_u * math.log(V[-1] / V[0]), rel=1e-6)
 
@@ -110,3 +113,29 @@ def test_bad_geometry_raises():
         CylinderGeometry(compression_ratio=1.0)
     with pytest.raises(ParameterError, match="rod"):
         CylinderGeometry(rod=0.04)
+
+
+def test_no_and_co_kinetics_freeze_in_the_expansion(reference):
+    pytest.importorskip("ptctrl.plant.engine.emissions.kinetics")
+    sol = reference.solution
+    # notes: equilibrium-zone NO of a few thousand ppm at phi = 1, near MBT, no EGR
+    assert 2000.0 < reference.no_ppm < 6000.0
+    burned = sol.phase >= 1
+    no, no_eq = sol["NO_ppm"][burned], sol["NO_eq_ppm"][burned]
+    # NO forms below its equilibrium at the peak temperature, then freezes far above it
+    i_peak = int(np.nanargmax(sol["T_b"][burned]))
+    assert no[i_peak] < no_eq[i_peak]
+    assert no[-1] > 20 * no_eq[-1]
+    assert np.max(no) < np.max(no_eq)
+    # CO relaxes quickly and freezes above its (tiny) equilibrium at EVO
+    assert sol["CO_ppm"][-1] > 2 * sol["CO_eq_ppm"][-1]
+    assert 50.0 < reference.co_ppm < 3000.0
+
+
+def test_kinetics_pass_is_converged_in_the_grid():
+    pytest.importorskip("ptctrl.plant.engine.emissions.kinetics")
+    coarse = ClosedCycleModel(burned_gas="equilibrium", emissions=True, points=(20, 120, 45))
+    sol = coarse.solve(CylinderGeometry(), CycleConditions())
+    fine = engine_cycle()
+    assert sol.summary["no_ppm"] == pytest.approx(fine.no_ppm, rel=2e-3)
+    assert sol.summary["co_ppm"] == pytest.approx(fine.co_ppm, rel=2e-3)

@@ -20,6 +20,11 @@ def test_json_has_exactly_the_issue_keys(capsys):
     )  # fmt: skip
     assert 45 < data["p_max_bar"] < 55
     assert abs(data["energy_balance_residual"]) < 5e-3
+    from ptctrl.plant.engine.cylinder.burned_kinetics import kinetics_available
+
+    if kinetics_available():
+        assert 2000 < data["no_ppm"] < 6000
+        assert data["co_ppm"] > 0
 
 
 def test_text_output_and_plots(tmp_path, capsys):

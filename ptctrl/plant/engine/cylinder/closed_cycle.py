@@ -44,7 +44,7 @@ import numpy as np
 
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine import gas as mv_gas
-from ptctrl.plant.engine.cylinder import burn, geometry, thermo
+from ptctrl.plant.engine.cylinder import burn, burned_kinetics, geometry, thermo
 from ptctrl.plant.engine.cylinder.cache import cached_function
 from ptctrl.plant.engine.cylinder.conditions import (
     BlizardKeckLaw,
@@ -133,6 +133,10 @@ class ClosedCycleModel:
         model, used by the multi-cycle engine); ``"equilibrium"``: dissociating products in
         11-species equilibrium (:class:`~.thermo.EquilibriumBurnedGas`, from the emissions
         package), which lowers the peak burned temperature by ~150 K.
+    emissions
+        Add the kinetic NO and CO of the burned zone (:mod:`.burned_kinetics`; needs the
+        emissions package): signals ``NO_ppm``, ``CO_ppm``, ``NO_eq_ppm``, ``CO_eq_ppm``
+        and the engine-out ``no_ppm``, ``co_ppm`` at EVO in the summary.
     """
 
     def __init__(
@@ -140,6 +144,7 @@ class ClosedCycleModel:
         burn: str = "wiebe",
         *,
         burned_gas: str = "frozen",
+        emissions: bool = False,
         points: tuple[int, int, int] = (36, 240, 90),
         rtol: float = 1e-8,
         atol: float = 1e-10,
@@ -151,6 +156,10 @@ class ClosedCycleModel:
             raise ParameterError(f"unknown burned-gas model {burned_gas!r}")
         self.burn = burn
         self.burned_gas = burned_gas
+        if emissions and not burned_kinetics.kinetics_available():
+            raise ParameterError("NO/CO kinetics need the emissions package (not available)")
+        self.emissions = bool(emissions)
+        self._jit_opts: dict = {}
         self.points = tuple(int(n) for n in points)
         self.rtol, self.atol = float(rtol), float(atol)
         self.jit = bool(jit) and compiler_available()
@@ -417,6 +426,7 @@ class ClosedCycleModel:
 
     def _build_chain(self, jit_opts: dict) -> ca.Function:
         daes = self._phase_daes()
+        self._jit_opts = dict(jit_opts)
         opts = {**self._options(), **jit_opts}
         ints = [
             ca.integrator(f"cc_{PHASES[k]}", "cvodes", daes[k], 0.0, list(grid), opts)
@@ -437,13 +447,12 @@ class ClosedCycleModel:
             outs.append(ca.horzcat(x, xf))
             x = xf[:, -1]
         summary = self._summary_function()(x, P)
-        return ca.Function(
-            "closed_cycle",
-            [P],
-            [*outs, ca.vertcat(th0, th1), summary],
-            ["P"],
-            ["x_compression", "x_combustion", "x_expansion", "angles", "summary"],
-        )
+        names = ["x_compression", "x_combustion", "x_expansion", "angles", "summary"]
+        results = [*outs, ca.vertcat(th0, th1), summary]
+        if self.emissions:
+            results += burned_kinetics.kinetics_chain(self, P, outs, bounds)
+            names += ["n_combustion", "n_expansion"]
+        return ca.Function("closed_cycle", [P], results, ["P"], names)
 
     def _key(self) -> str:
         h = hashlib.sha256()
@@ -452,7 +461,10 @@ class ClosedCycleModel:
             h.update(fn.serialize().encode())
         for fn in (*self._transitions(), self._summary_function()):
             h.update(fn.serialize().encode())
-        h.update(repr((self.points, sorted(self._options().items()), ca.__version__)).encode())
+        h.update(repr((self.points, self.emissions, sorted(self._options().items()))).encode())
+        if self.emissions:
+            h.update(burned_kinetics.fingerprint().encode())
+        h.update(ca.__version__.encode())
         return h.hexdigest()[:32]
 
     @property
@@ -525,6 +537,12 @@ class ClosedCycleModel:
         signals = {n: values[i] for i, n in enumerate(self.OBSERVED)}
         summary = dict(zip(self.SUMMARY, map(float, np.ravel(out[4])), strict=True))
         summary |= {"theta_c0": th0, "theta_c1": th1, "x_b_evo": float(signals["x_b"][-1])}
+        if self.emissions:
+            signals |= burned_kinetics.kinetic_signals(self, P, out[:3], out[5:7], bounds)
+            summary |= {
+                "no_ppm": float(signals["NO_ppm"][-1]),
+                "co_ppm": float(signals["CO_ppm"][-1]),
+            }
         if np.any(~np.isfinite(signals["p"])):
             raise ParameterError(f"closed cycle did not integrate (non-finite pressure) for {cond}")
         return ClosedCycleSolution(
