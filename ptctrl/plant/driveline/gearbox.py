@@ -5,6 +5,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ptctrl.plant.component import Component, Equations, Mode, Parameter
+from ptctrl.plant.connectors import Flange
 
 __all__ = ["AutomaticGearbox"]
 
@@ -34,7 +35,9 @@ class AutomaticGearbox(Component):
     with both variables, e.g. ``{"gearbox.gear": "2", "gearbox.phase": "slip_up"}``.
 
     ``power_flow`` (guarded): ``"forward"`` while the input delivers power, ``"reverse"``
-    while the output drives the input (engine braking); only used while engaged.
+    while the output drives the input (engine braking); only used while engaged. Judged by
+    the input torque in the direction of rotation, with a hysteresis ``torque_band`` and
+    kept unchanged below ``w_band`` (at a standstill the power is zero either way).
     """
 
     ratio_1 = Parameter("1", default=2.8, positive=True, doc="gear 1 ratio (Table 3.3)")
@@ -45,8 +48,14 @@ class AutomaticGearbox(Component):
     efficiency_2 = Parameter("1", default=0.94, positive=True, upper=1.0, doc="gear 2 efficiency")
     efficiency_3 = Parameter("1", default=1.0, positive=True, upper=1.0, doc="gear 3 efficiency")
     efficiency_4 = Parameter("1", default=0.98, positive=True, upper=1.0, doc="gear 4 efficiency")
-    power_band = Parameter(
-        "W", default=1.0, positive=True, doc="power-flow hysteresis (no chattering at standstill)"
+    torque_band = Parameter(
+        "N*m",
+        default=0.5,
+        positive=True,
+        doc="power-flow hysteresis: the input torque must reverse by more to switch",
+    )
+    w_band = Parameter(
+        "rad/s", default=1.0, positive=True, doc="speed below which the direction is kept"
     )
     shift_capacity = Parameter(
         "N*m",
@@ -75,6 +84,19 @@ class AutomaticGearbox(Component):
         """Efficiency parameter of ``gear``."""
         return getattr(self, f"efficiency_{gear}")
 
+    def _drive_torque(self, a: Flange) -> ca.SX:
+        """Input torque in the direction of rotation, faded out below ``w_band``: positive
+        while the input drives. At a standstill the power is zero either way, so the
+        direction is kept there instead of chattering with every speed oscillation."""
+        return a.tau * a.w / ca.sqrt(a.w**2 + self.w_band**2)
+
+    def _effective(self, efficiency: ca.SX, a: Flange) -> ca.SX:
+        """Efficiency faded to 1 below ``w_band``: the loss power ``(1 − η)·P`` vanishes at
+        a standstill anyway, and a torque ratio that jumps between ``η·n`` and ``n/η`` as
+        the (zero) power changes sign would make a car held at rest in gear chatter."""
+        fade = a.w**2 / (a.w**2 + self.w_band**2)
+        return 1 - (1 - efficiency) * fade
+
     def equations(self, eq: Equations) -> None:
         a, b = self.flange_a, self.flange_b
         gear, phase = eq.modes["gear"], eq.modes["phase"]
@@ -87,11 +109,11 @@ class AutomaticGearbox(Component):
         if phase == "engaged":
             eq.rigid(a.w, b.w, n)
             if eq.modes["power_flow"] == "forward":
-                eq.add(b.tau + eff * n * a.tau)
-                eq.guard(a.tau * a.w + self.power_band, "power_flow", "reverse")
+                eq.add(b.tau + self._effective(eff, a) * n * a.tau)
+                eq.guard(self._drive_torque(a) + self.torque_band, "power_flow", "reverse")
             else:
-                eq.add(a.tau + eff * b.tau / n)
-                eq.guard(b.tau * b.w + self.power_band, "power_flow", "forward")
+                eq.add(a.tau + self._effective(eff, a) * b.tau / n)
+                eq.guard(self.torque_band - self._drive_torque(a), "power_flow", "forward")
         else:
             cap = self.shift_capacity
             slip = a.w / n - b.w

@@ -9,6 +9,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ptctrl.plant.component import Component, Equations, Mode, Parameter
+from ptctrl.plant.connectors import Flange
 
 __all__ = ["BearingFriction", "Fixed", "IdealGear", "Inertia", "SpringDamper"]
 
@@ -52,9 +53,9 @@ class IdealGear(Component):
     Power flowing from ``flange_a`` to ``flange_b`` (mode ``forward``) leaves
     ``efficiency_forward`` of it at ``flange_b``: ``τ_b = -η_f · ratio · τ_a``; power
     flowing back (mode ``reverse``) gives ``τ_a = -η_r · τ_b / ratio``. The mode follows
-    the sign of the power entering at ``flange_a`` (guarded, so it switches as an event)
-    with a hysteresis of ``power_band``: at a standstill the power is zero in both
-    directions and the mode must not chatter.
+    the sign of the power entering at ``flange_a``, judged by the input torque in the
+    direction of rotation with a hysteresis ``torque_band`` and faded out below ``w_band``
+    (at a standstill the power is zero in both directions: the mode must not chatter).
     With both efficiencies 1 the gear is lossless in either mode.
     """
 
@@ -75,11 +76,14 @@ class IdealGear(Component):
         positive=True,
         doc="efficiency for power flowing b -> a",
     )
-    power_band = Parameter(
-        "W",
-        default=1.0,
+    torque_band = Parameter(
+        "N*m",
+        default=0.5,
         positive=True,
-        doc="power-flow hysteresis: switch once the power reverses by more",
+        doc="power-flow hysteresis: the input torque must reverse by more to switch",
+    )
+    w_band = Parameter(
+        "rad/s", default=1.0, positive=True, doc="speed below which the direction is kept"
     )
     modes_declared = (Mode("power_flow", ("forward", "reverse"), "forward"),)
 
@@ -88,15 +92,28 @@ class IdealGear(Component):
         self.flange_a = self.add_flange("flange_a")
         self.flange_b = self.add_flange("flange_b")
 
+    def _drive_torque(self, a: Flange) -> ca.SX:
+        """Input torque in the direction of rotation, faded out below ``w_band``: positive
+        while the input drives. At a standstill the power is zero either way, so the
+        direction is kept there instead of chattering with every speed oscillation."""
+        return a.tau * a.w / ca.sqrt(a.w**2 + self.w_band**2)
+
+    def _effective(self, efficiency: ca.SX, a: Flange) -> ca.SX:
+        """Efficiency faded to 1 below ``w_band``: the loss power ``(1 − η)·P`` vanishes at
+        a standstill anyway, and a torque ratio that jumps between ``η·n`` and ``n/η`` as
+        the (zero) power changes sign would make a car held at rest in gear chatter."""
+        fade = a.w**2 / (a.w**2 + self.w_band**2)
+        return 1 - (1 - efficiency) * fade
+
     def equations(self, eq: Equations) -> None:
         a, b = self.flange_a, self.flange_b
         eq.rigid(a.w, b.w, self.ratio)
         if eq.modes["power_flow"] == "forward":
-            eq.add(b.tau + self.efficiency_forward * self.ratio * a.tau)
-            eq.guard(a.tau * a.w + self.power_band, "power_flow", "reverse")
+            eq.add(b.tau + self._effective(self.efficiency_forward, a) * self.ratio * a.tau)
+            eq.guard(self._drive_torque(a) + self.torque_band, "power_flow", "reverse")
         else:
-            eq.add(a.tau + self.efficiency_reverse * b.tau / self.ratio)
-            eq.guard(b.tau * b.w + self.power_band, "power_flow", "forward")
+            eq.add(a.tau + self._effective(self.efficiency_reverse, a) * b.tau / self.ratio)
+            eq.guard(self.torque_band - self._drive_torque(a), "power_flow", "forward")
         eq.energy(dissipated=a.tau * a.w + b.tau * b.w)
 
 

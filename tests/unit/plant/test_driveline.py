@@ -29,9 +29,12 @@ def test_engaged_gear_reflects_inertia_with_efficiency(gear, ratio, eff):
     p = plant.parameter_vector({"J_in.J": 0.1, "J_out.J": 5.0})
     dae = plant.dae({"gearbox.gear": gear})
     assert dae.x_names == ("J_in.w",)
-    # forward power flow: T = (J_in + J_out/(eff n²)) ẇ_in
-    expected = 20.0 / (0.1 + 5.0 / (eff * ratio**2))
-    assert float(dae.f([10.0], [], [20.0], p)) == pytest.approx(expected, rel=1e-13)
+    # forward power flow: T = (J_in + J_out/(eff n²)) ẇ_in, the efficiency faded to 1
+    # below w_band = 1 rad/s as eff_w = 1 - (1 - eff) w²/(w² + 1)
+    w = 10.0
+    eff_w = 1 - (1 - eff) * w**2 / (w**2 + 1.0)
+    expected = 20.0 / (0.1 + 5.0 / (eff_w * ratio**2))
+    assert float(dae.f([w], [], [20.0], p)) == pytest.approx(expected, rel=1e-13)
 
 
 def test_neutral_decouples_input_and_output():
