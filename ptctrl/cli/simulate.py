@@ -74,6 +74,7 @@ def _run(args: argparse.Namespace) -> int:
         fig.savefig(args.out / "cycle.png", dpi=110, bbox_inches="tight")
         run.run.result.to_dataframe().to_csv(args.out / "trajectory.csv")
         (args.out / "kpis.json").write_text(json.dumps(summary, indent=2))
+        (args.out / "energy.json").write_text(json.dumps(run.energy(), indent=2))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

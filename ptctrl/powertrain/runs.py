@@ -13,6 +13,7 @@ from ptctrl.cycles import DriveCycle
 from ptctrl.linearize import find_operating_point
 from ptctrl.plant import Plant
 from ptctrl.powertrain.builder import build_powertrain, default_parameters
+from ptctrl.powertrain.energy import energy_breakdown
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
 from ptctrl.sim import ClosedLoopResult, Controller, SolverOptions, simulate_closed_loop
 
@@ -98,6 +99,10 @@ class CycleRun:
     cycle: DriveCycle
     run: ClosedLoopResult
     kpis: CycleKpis
+
+    def energy(self) -> dict[str, float]:
+        """Energy flows of the run by category [J] (see :func:`energy_breakdown`)."""
+        return energy_breakdown(self.run.result)
 
     def plot(self) -> Figure:
         """Speed vs reference, gear, pedals, engine speed, fuel rate (no recomputation)."""
