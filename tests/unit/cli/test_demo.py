@@ -1,21 +1,34 @@
-"""The main job: ``ptctrl demo`` writes a self-contained index page."""
+"""The main job: ``ptctrl demo`` writes the damping report, a closed loop and an index."""
 
 import json
 import re
 
+import pytest
+
 from ptctrl.cli.main import main
 
+pytestmark = pytest.mark.integration
 
-def test_demo_quick_writes_index_with_embedded_figures(tmp_path, capsys):
-    out = tmp_path / "out"
+
+def _images(html: str) -> list[str]:
+    return re.findall(r'<img src="([^"]+)"', html)
+
+
+def test_demo_quick_writes_linked_reports_with_embedded_figures(tmp_path, capsys):
+    out = tmp_path / "ptctrl-out"
     assert main(["demo", "--quick", "--out", str(out)]) == 0
-    html = (out / "index.html").read_text()
-    images = re.findall(r'<img src="([^"]+)"', html)
-    assert len(images) == 2
-    assert all(src.startswith("data:image/png;base64,") for src in images)
+    index = (out / "index.html").read_text()
+    links = re.findall(r'<a href="([^"]+)"', index)
+    assert {"damping/index.html", "closed_loop/index.html", "rigs/index.html"} <= set(links)
+    for link in links:
+        page = (out / link).read_text()
+        images = _images(page)
+        assert images, link
+        assert all(src.startswith("data:image/png;base64,") for src in images)
+    damping = json.loads((out / "damping" / "damping.json").read_text())
+    assert set(damping["modes"]) == {"multiplication", "coupling", "reverse"}
     summary = json.loads((out / "summary.json").read_text())
-    # the dynamometer's PID has settled near its 150 rad/s reference by t = 3 s
-    assert abs(summary["dynamometer"]["final"]["load.w"] - 150.0) < 1.5
-    # the clutch example locks exactly once
-    assert summary["clutch"]["events"] >= 1
+    baseline = summary["closed_loop"]["baseline"]
+    assert baseline["within_2kmh_fraction"] >= 0.98
+    assert abs(baseline["energy_balance_residual"]) < 5e-3
     assert "wrote" in capsys.readouterr().out
