@@ -1,0 +1,27 @@
+"""Every study in the catalogue runs in quick mode and writes what it promises."""
+
+import json
+
+import pytest
+
+from ptctrl.study import all_studies, run_study
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.mark.parametrize("name", [s.name for s in all_studies()])
+def test_study_runs_quick(tmp_path, name):
+    output = run_study(name, tmp_path / name, quick=True, progress=lambda _m: None)
+    assert output.files, name
+    for path in output.files:
+        assert path.is_file(), path
+        assert path.stat().st_size > 0, path
+    json.dumps(output.summary, default=float)  # the summary is JSON-able
+
+
+def test_study_list_cli(capsys):
+    from ptctrl.cli.main import main
+
+    assert main(["study", "list", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert [s["name"] for s in listed] == [s.name for s in all_studies()]
