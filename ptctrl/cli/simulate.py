@@ -59,14 +59,24 @@ def summary_json(kpis: object) -> dict[str, object]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ptctrl.cli.progress import progress_bar
     from ptctrl.cycles import load_cycle
     from ptctrl.powertrain import run_cycle
+    from ptctrl.sim import SolverOptions
 
     cycle = load_cycle(args.cycle)
     if args.start is not None or args.duration is not None:
         start = args.start or 0.0
         cycle = cycle.segment(start, args.duration or cycle.duration - start)
-    run = run_cycle(cycle, params=parameter_overrides(args), engine=args.engine, dt=args.dt)
+    with progress_bar(cycle.duration, "simulating", enabled=not args.json) as update:
+        run = run_cycle(
+            cycle,
+            params=parameter_overrides(args),
+            engine=args.engine,
+            dt=args.dt,
+            options=SolverOptions(rtol=1e-6, atol=1e-8, jit=True),
+            progress=update,
+        )
     summary = summary_json(run.kpis)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -145,6 +145,7 @@ def run_cycle(
     plant: Plant | None = None,
     dt: float = 0.05,
     options: SolverOptions | None = None,
+    progress: Callable[[float], object] | None = None,
 ) -> CycleRun:
     """Drive ``cycle`` from a standstill with the baseline (or a given) controller.
 
@@ -164,6 +165,8 @@ def run_cycle(
         Controller sample period [s].
     options
         Integrator settings (default rtol 1e-6, which the KPIs tolerate).
+    progress
+        Called with the simulated time [s] about once per simulated second.
     """
     values = default_parameters(engine, params)
     plant = plant or build_powertrain(engine)

@@ -9,7 +9,7 @@ drivers, shift schedules and MPC controllers all fit.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -99,6 +99,7 @@ def simulate_closed_loop(
     x0: Mapping[str, float] | None = None,
     modes: Mapping[str, str] | None = None,
     options: SolverOptions | None = None,
+    progress: Callable[[float], object] | None = None,
 ) -> ClosedLoopResult:
     """Run ``plant`` under ``controller`` sampled every ``dt`` seconds.
 
@@ -121,6 +122,8 @@ def simulate_closed_loop(
         Initial state (full-state names) and modes.
     options
         Integrator settings.
+    progress
+        Called with the simulated time [s] about once per simulated second (progress bars).
 
     Raises
     ------
@@ -175,6 +178,8 @@ def simulate_closed_loop(
         recorder.sample()
         if k < n_steps:
             sim.advance(min((k + 1) * dt, t_final))
+            if progress is not None and int(sim.t) != int(t):
+                progress(sim.t)
     wall = time.perf_counter() - wall0
     result = recorder.result(wall)
     return ClosedLoopResult(result, tuple(actions), np.array(step_times))
