@@ -9,23 +9,25 @@ To add a command, write a module ``ptctrl/cli/<command>.py`` with a function
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
 import ptctrl
-from ptctrl.cli import demo, engine, export, params, report, simulate, study, sweep, tc
+from ptctrl.cli import closed_loop, demo, engine, export, params, report, simulate, study, sweep, tc
 from ptctrl.errors import PtctrlError
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Command modules, each exposing ``register(subparsers)``.
-COMMANDS = (demo, params, simulate, study, tc, report, sweep, export, engine)
+COMMANDS = (demo, params, simulate, study, tc, report, sweep, export, engine, closed_loop)
 
 EPILOG = """\
 exit codes:
   0  success
   1  error in the model, the data or a solver (one line 'ptctrl: error: ...' on stderr)
   2  usage error (bad command line)
+  3  internal error (a bug: set PTCTRL_DEBUG=1 for the traceback)
 
 run 'ptctrl <command> --help' for a command's options and an example.
 """
@@ -68,12 +70,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except PtctrlError as exc:
         message = str(exc)
+    except BrokenPipeError:  # output piped into e.g. head, which stopped reading
+        return 0
     except OSError as exc:  # FileNotFoundError, PermissionError, IsADirectoryError, ...
         where = f"{exc.filename}: " if exc.filename else ""
         message = f"{where}{exc.strerror or exc}"
     except KeyboardInterrupt:
         print("ptctrl: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug in ptctrl, not in the user's input: say so, briefly
+        if os.environ.get("PTCTRL_DEBUG"):
+            raise
+        print(
+            f"ptctrl: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
+            "(set PTCTRL_DEBUG=1 for the traceback, and please report it)",
+            file=sys.stderr,
+        )
+        return 3
     print(f"ptctrl: error: {_one_line(message)}", file=sys.stderr)
     return 1
 

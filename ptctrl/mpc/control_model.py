@@ -129,6 +129,7 @@ def control_model_plant(variant: str = "open") -> Plant:
     brake = b.add(DiscBrake("brake", initial="slip_forward"))
     final_drive = b.add(IdealGear("final_drive"))
     gear = b.add(IdealGear("gear"))
+    output_shaft = b.add(Inertia("output_shaft"))
     engine = b.add(MeanValueEngine("engine"))
     if variant == "open":
         tc = b.add(TorqueConverter("converter", variant="smooth", lockup=False))
@@ -138,7 +139,8 @@ def control_model_plant(variant: str = "open") -> Plant:
         rotor = b.add(Inertia("converter_rotor"))
         b.connect(engine.flange, rotor.flange_a)
         b.connect(rotor.flange_b, gear.flange_a)
-    b.connect(gear.flange_b, final_drive.flange_a)
+    b.connect(gear.flange_b, output_shaft.flange_a)
+    b.connect(output_shaft.flange_b, final_drive.flange_a)
     b.connect(final_drive.flange_b, wheel.flange_a)
     b.connect(wheel.flange_b, brake.flange)
     b.connect(wheel.flange_b, tire.flange)

@@ -273,6 +273,7 @@ class RtiSolver(MpcSolver):
 
 
 def _ipopt(tr: Transcription, max_iter: int, tol: float, extra: dict[str, Any]) -> MpcSolver:
+    jit = bool(extra.pop("jit", True))
     opts = {
         "ipopt.print_level": 0,
         "print_time": False,
@@ -283,11 +284,12 @@ def _ipopt(tr: Transcription, max_iter: int, tol: float, extra: dict[str, Any]) 
         "ipopt.mu_init": 1e-3,
         **extra,
     }
-    return NlpSolver(tr, "ipopt", opts)
+    return NlpSolver(tr, "ipopt", opts, jit=jit)
 
 
 def _sqp(qp: str) -> Callable[[Transcription, int, float, dict[str, Any]], MpcSolver]:
     def make(tr: Transcription, max_iter: int, tol: float, extra: dict[str, Any]) -> MpcSolver:
+        jit = bool(extra.pop("jit", True))
         qp_opts: dict[str, Any] = {"printLevel": "none"} if qp == "qpoases" else {}
         if qp == "osqp":
             qp_opts = {"osqp": {"verbose": False}}
@@ -305,12 +307,13 @@ def _sqp(qp: str) -> Callable[[Transcription, int, float, dict[str, Any]], MpcSo
             "convexify_strategy": "regularize",
             **extra,
         }
-        return NlpSolver(tr, "sqpmethod", opts)
+        return NlpSolver(tr, "sqpmethod", opts, jit=jit)
 
     return make
 
 
 def _fatrop(tr: Transcription, max_iter: int, tol: float, extra: dict[str, Any]) -> MpcSolver:
+    jit = bool(extra.pop("jit", True))
     opts = {
         "structure_detection": "auto",
         "print_time": False,
@@ -322,7 +325,7 @@ def _fatrop(tr: Transcription, max_iter: int, tol: float, extra: dict[str, Any])
         "error_on_fail": False,
         **extra,
     }
-    return NlpSolver(tr, "fatrop", opts)
+    return NlpSolver(tr, "fatrop", opts, jit=jit)
 
 
 def _qp_options(qp: str) -> dict[str, Any]:

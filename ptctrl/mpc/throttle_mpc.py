@@ -300,3 +300,22 @@ class ThrottleMpc:
         return SolveResult(
             res.w, res.cost, res.success, res.status, res.iterations, elapsed, res.lam_g
         )
+
+
+def from_context(ctx: Any) -> ThrottleMpc:
+    """Registry factory: a :class:`ThrottleMpc` for a
+    :class:`~ptctrl.mpc.registry.ControllerContext`.
+
+    Options: ``solver`` (name), ``horizon`` (stages), ``weights`` (dict of
+    :class:`~ptctrl.mpc.problem.Weights` fields), ``max_iter``.
+    """
+    from dataclasses import replace
+
+    opts = dict(ctx.options)
+    problem = MpcProblem(sample_time=ctx.dt)
+    changes = {k: opts[k] for k in ("solver", "horizon", "max_iter") if k in opts}
+    if changes:
+        problem = replace(problem, **changes)
+    if opts.get("weights"):
+        problem = problem.with_weights(**opts["weights"])
+    return ThrottleMpc(ctx.cycle, problem, params=dict(ctx.params), grade=ctx.grade)

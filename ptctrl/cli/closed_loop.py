@@ -1,0 +1,81 @@
+"""``ptctrl closed-loop``: a controller of the registry on a plant over a drive cycle."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ptctrl.cli.common import add_parameter_options, parameter_overrides
+
+__all__ = ["register"]
+
+EXAMPLE = """\
+examples:
+  ptctrl closed-loop --cycle udds --duration 60 --controller throttle-mpc --json
+  ptctrl closed-loop --cycle hwfet --controller baseline --out out/hwfet-baseline
+  ptctrl closed-loop --cycle udds --duration 30 --controller throttle-mpc --solver ipopt
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    from ptctrl.mpc.registry import CONTROLLERS, PLANTS
+    from ptctrl.mpc.solvers import SOLVERS
+
+    parser = subparsers.add_parser(
+        "closed-loop",
+        help="run a controller (baseline, throttle MPC, ...) on a plant over a drive cycle",
+        description="Closed-loop run of a registered controller on a registered plant: "
+        "fuel, tracking, jerk, shifts, solve times and fallbacks as JSON.",
+        epilog=EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--cycle", required=True, help="udds, hwfet, wltc, nedc or a CSV file (time_s,speed_kmh)"
+    )
+    parser.add_argument("--controller", default="baseline", choices=sorted(CONTROLLERS))
+    parser.add_argument("--plant", default="mvem", choices=sorted(PLANTS))
+    parser.add_argument("--start", type=float, default=None, help="segment start [s]")
+    parser.add_argument("--duration", type=float, default=None, help="segment length [s]")
+    parser.add_argument("--dt", type=float, default=0.1, help="controller period [s]")
+    parser.add_argument("--grade", type=float, default=0.0, help="road grade [%%]")
+    parser.add_argument("--solver", choices=sorted(SOLVERS), help="MPC solver")
+    parser.add_argument("--horizon", type=int, help="MPC horizon [stages]")
+    parser.add_argument("--out", type=Path, help="write plots, trajectory CSV and JSON here")
+    parser.add_argument("--json", action="store_true", help="print the KPIs as JSON")
+    add_parameter_options(parser)
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ptctrl.cycles import load_cycle
+    from ptctrl.mpc.runner import grade_rad, run_closed_loop
+
+    cycle = load_cycle(args.cycle)
+    if args.start is not None or args.duration is not None:
+        start = args.start or 0.0
+        cycle = cycle.segment(start, args.duration or cycle.duration - start)
+    options = {k: getattr(args, k) for k in ("solver", "horizon") if getattr(args, k)}
+    run = run_closed_loop(
+        args.controller,
+        cycle,
+        plant=args.plant,
+        params=parameter_overrides(args),
+        grade=grade_rad(args.grade),
+        dt=args.dt,
+        options=options,
+    )
+    summary = run.kpis.summary()
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        run.plot().savefig(args.out / "closed_loop.png", dpi=110, bbox_inches="tight")
+        run.run.result.to_dataframe().to_csv(args.out / "trajectory.csv")
+        (args.out / "kpis.json").write_text(json.dumps(run.kpis.to_dict(), indent=2))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for key, value in summary.items():
+            if isinstance(value, dict):
+                value = ", ".join(f"{k} {v:.3g}" for k, v in value.items())
+            print(f"{key:>22}: {value:.4g}" if isinstance(value, float) else f"{key:>22}: {value}")
+    return 0
