@@ -21,18 +21,17 @@ __all__ = ["run_demo"]
 
 
 def _controllers(cycle, params):  # type: ignore[no-untyped-def]
-    """Baseline, plus the throttle MPC if the MPC package registers one."""
+    """Baseline, plus the throttle MPC when the MPC package registers one."""
     from ptctrl.powertrain import baseline_controller
 
     out = {"baseline": baseline_controller(cycle, params)}
     try:
-        from ptctrl.mpc.registry import make_controller  # type: ignore[import-not-found]
-    except ImportError:
+        from ptctrl.mpc.registry import ControllerContext, make_controller
+    except ImportError:  # the MPC layer is optional for the demo
         return out
-    try:
-        out["throttle-mpc"] = make_controller("throttle-mpc", cycle, params)
-    except (KeyError, ValueError, TypeError):
-        pass
+    out["throttle-mpc"] = make_controller(
+        "throttle-mpc", ControllerContext(cycle=cycle, params=params, dt=0.1)
+    )
     return out
 
 
@@ -76,7 +75,7 @@ def run_demo(
     runs = {}
     for name, controller in _controllers(cycle, params).items():
         say(f"[2/3] closed loop on {cycle.name}: {name} ...")
-        runs[name] = run_cycle(cycle, plant=plant, controller=controller)
+        runs[name] = run_cycle(cycle, plant=plant, controller=controller, dt=0.1)
     write_closed_loop_report(runs, out / "closed_loop")
     summary["closed_loop"] = {n: r.kpis.to_dict() for n, r in runs.items()}
 
