@@ -94,6 +94,9 @@ class MpcSolver:
         raise NotImplementedError
 
 
+_USER_DERIVATIVES = {"ipopt": ("grad_f", "jac_g", "hess_lag"), "sqpmethod": ("hess_lag",)}
+
+
 class NlpSolver(MpcSolver):
     """``ca.nlpsol`` on the whole NLP (IPOPT, sqpmethod, FATROP)."""
 
@@ -103,7 +106,11 @@ class NlpSolver(MpcSolver):
         super().__init__(tr)
         self.name = plugin
         d = nlp_derivatives(tr, jit=jit)
-        opts = {"grad_f": d.grad_f, "jac_g": d.jac_g, "hess_lag": d.hess_lag, **opts}
+        given = {"grad_f": d.grad_f, "jac_g": d.jac_g, "hess_lag": d.hess_lag}
+        # which plug-ins take which user derivatives (CasADi 3.8): FATROP none, sqpmethod
+        # only the Hessian; the rest CasADi derives (and evaluates in its virtual machine)
+        accepted = _USER_DERIVATIVES.get(plugin, ())
+        opts = {**{k: v for k, v in given.items() if k in accepted}, **opts}
         self.solver = ca.nlpsol("mpc", plugin, tr.nlp, opts)
 
     def solve(self, w0: np.ndarray, p: np.ndarray, lam_g0: np.ndarray | None = None) -> SolveResult:
@@ -282,6 +289,8 @@ def _ipopt(tr: Transcription, max_iter: int, tol: float, extra: dict[str, Any]) 
         "ipopt.sb": "yes",
         "ipopt.warm_start_init_point": "yes",
         "ipopt.mu_init": 1e-3,
+        "ipopt.acceptable_tol": 1e-4,
+        "ipopt.acceptable_iter": 3,
         **extra,
     }
     return NlpSolver(tr, "ipopt", opts, jit=jit)
