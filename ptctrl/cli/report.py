@@ -1,4 +1,5 @@
-"""``ptctrl report damping``: the torque converter damping report (thesis §3.3)."""
+"""``ptctrl report damping`` (converter damping, thesis §3.3) and ``ptctrl report driveline``
+(driveline modes per gear and lock-up state, thesis §6.2)."""
 
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ and damping.json.
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "report",
-        help="write analysis reports (damping)",
+        help="write analysis reports (damping, driveline)",
         description="Write analysis reports.",
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -57,6 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     damping.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_parameter_options(damping)
     damping.set_defaults(func=_damping)
+    _register_driveline(sub)
 
 
 def _j0(text: str | None) -> float | str | None:
@@ -91,5 +93,59 @@ def _damping(args: argparse.Namespace) -> int:
             f"J0 = {analysis.normalisation_label} = {analysis.normalisation_inertia:.4g} kg*m^2; "
             f"largest step error {100 * summary['max_step_error']:.2f} %; largest sweep "
             f"difference {summary['max_sweep_difference_db']:.3f} dB"
+        )
+    return 0
+
+
+DRIVELINE_EXAMPLE = """\
+examples:
+  ptctrl report driveline --out out/driveline
+  ptctrl report driveline --set drive_shaft.c=15000 --set drive_shaft.d=40 --out /tmp/dl
+  ptctrl report driveline --params my_sedan.toml --json --out /tmp/dl
+
+The folder gets index.html (self-contained: modes per gear and lock-up state, the gain from
+engine torque to vehicle acceleration, what it means for driveability) and driveline.json
+(modes with frequencies, damping ratios, energies, and the operating points).
+"""
+
+
+def _register_driveline(sub: argparse._SubParsersAction) -> None:
+    driveline = sub.add_parser(
+        "driveline",
+        help="driveline modes per gear, lock-up open vs locked (thesis §6.2)",
+        description=(
+            "Trim the mean-value powertrain at steady cruise in gears 1-4 with the lock-up "
+            "clutch open and locked, linearize it exactly with an engine-torque input, and "
+            "report the driveline modes (natural frequency, damping ratio, where their energy "
+            "and damping are), the shuffle mode and the gain from engine torque to vehicle "
+            "acceleration."
+        ),
+        epilog=DRIVELINE_EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    driveline.add_argument("--out", type=Path, required=True, help="output folder")
+    driveline.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_parameter_options(driveline)
+    driveline.set_defaults(func=_driveline)
+
+
+def _driveline(args: argparse.Namespace) -> int:
+    from ptctrl.analysis.driveline_modes import driveline_modes
+    from ptctrl.reports.driveline_report import write_driveline_report
+
+    params = parameter_overrides(args)
+    analysis = driveline_modes(params or None)
+    path = write_driveline_report(analysis, args.out)
+    rows = analysis.table()
+    if args.json:
+        summary = {"index": str(path), "json": str(path.parent / "driveline.json"), "table": rows}
+        print(json.dumps(summary, indent=2, default=float))
+        return 0
+    print(f"wrote {path} and driveline.json")
+    print("gear lock-up  shuffle [Hz]   zeta   tip-in mode [Hz]  zeta  resonance [dB]")
+    for r in rows:
+        print(
+            f"{r['gear']:>4} {r['lockup']:<7} {r['shuffle_hz']:12.2f} {r['shuffle_zeta']:6.3f} "
+            f"{r['response_hz']:17.2f} {r['response_zeta']:5.3f} {r['resonance_db']:+14.1f}"
         )
     return 0
