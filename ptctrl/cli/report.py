@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 from ptctrl.cli.common import add_parameter_options, parameter_overrides
+from ptctrl.cli.report_closed_loop import register_closed_loop
 
 __all__ = ["register"]
 
@@ -26,7 +27,7 @@ and damping.json.
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "report",
-        help="write analysis reports (damping, driveline)",
+        help="write analysis reports (damping, driveline, closed-loop)",
         description="Write analysis reports.",
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -59,6 +60,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_parameter_options(damping)
     damping.set_defaults(func=_damping)
     _register_driveline(sub)
+    register_closed_loop(sub)
 
 
 def _j0(text: str | None) -> float | str | None:

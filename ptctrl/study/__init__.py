@@ -18,6 +18,7 @@ __all__ = ["Study", "StudyContext", "StudyOutput", "all_studies", "get_study", "
 
 def _catalogue() -> tuple[Study, ...]:
     from ptctrl.study import (
+        driveline_modes,
         engine_braking,
         lockup,
         powertrain_launch,
@@ -31,6 +32,7 @@ def _catalogue() -> tuple[Study, ...]:
         lockup.STUDY,
         engine_braking.STUDY,
         powertrain_launch.STUDY,
+        driveline_modes.STUDY,
     )
 
 

@@ -1,0 +1,64 @@
+"""``ptctrl report closed-loop``: controllers compared on one cycle, as an HTML report."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ptctrl.cli.common import add_parameter_options, parameter_overrides
+
+__all__ = ["register_closed_loop"]
+
+EXAMPLE = """\
+examples:
+  ptctrl report closed-loop --out out/closed-loop
+  ptctrl report closed-loop --cycle wltc --start 0 --duration 300 --controllers baseline \\
+      throttle-mpc --out /tmp/cl
+
+The folder gets index.html (KPI table, speed/gear/throttle/engine-speed traces, histogram of
+controller step times) and kpis.json.
+"""
+
+
+def register_closed_loop(sub: argparse._SubParsersAction) -> None:
+    """Add the ``closed-loop`` report to the ``report`` command's subcommands."""
+    parser = sub.add_parser(
+        "closed-loop",
+        help="controllers compared in closed loop on a drive cycle",
+        description="Drive a cycle (segment) with each controller on the nonlinear powertrain "
+        "and write the comparison report.",
+        epilog=EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--cycle", default="udds", help="udds, hwfet, wltc, nedc or a CSV")
+    parser.add_argument("--start", type=float, default=0.0, help="segment start [s]")
+    parser.add_argument("--duration", type=float, default=120.0, help="segment length [s]")
+    parser.add_argument(
+        "--controllers",
+        nargs="+",
+        default=["baseline", "throttle-mpc"],
+        help="controller names (see 'ptctrl closed-loop --help')",
+    )
+    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    add_parameter_options(parser)
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ptctrl.cycles import load_cycle
+    from ptctrl.mpc.registry import ControllerContext, make_controller
+    from ptctrl.powertrain import build_powertrain, default_parameters, run_cycle
+    from ptctrl.reports.closed_loop_report import write_closed_loop_report
+
+    cycle = load_cycle(args.cycle)
+    cycle = cycle.segment(args.start, min(args.duration, cycle.duration - args.start))
+    params = default_parameters(overrides=parameter_overrides(args))
+    plant = build_powertrain()
+    runs = {}
+    for name in args.controllers:
+        controller = make_controller(name, ControllerContext(cycle=cycle, params=params, dt=0.1))
+        print(f"{name} on {cycle.name} ...", flush=True)
+        runs[name] = run_cycle(cycle, params=params, plant=plant, controller=controller, dt=0.1)
+    path = write_closed_loop_report(runs, args.out)
+    print(f"wrote {path}")
+    return 0
