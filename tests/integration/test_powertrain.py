@@ -15,10 +15,12 @@ def plant():
     return build_powertrain()
 
 
-@pytest.mark.parametrize(("name", "start", "duration"), [("udds", 0.0, 300.0),
-                                                          ("wltc", 0.0, 250.0)])
-def test_cycle_segment_is_tracked_with_plausible_fuel_and_closed_energy(plant, name, start,
-                                                                        duration):
+@pytest.mark.parametrize(
+    ("name", "start", "duration"), [("udds", 0.0, 300.0), ("wltc", 0.0, 250.0)]
+)
+def test_cycle_segment_is_tracked_with_plausible_fuel_and_closed_energy(
+    plant, name, start, duration
+):
     cycle = load_cycle(name).segment(start, duration)
     kpis = run_cycle(cycle, plant=plant).kpis
     assert kpis.within_2kmh_fraction >= 0.98
@@ -49,17 +51,25 @@ def test_lockup_gives_more_speed_at_the_same_throttle_and_a_jolt_at_engagement()
     assert np.max(locked["vehicle.a"][after]) > 3 * np.max(np.abs(locked["vehicle.a"][before]))
     # locked: pump and turbine turn together
     late = locked.t > ENGAGE_AT + 3.0
-    np.testing.assert_allclose(locked["converter.w_p"][late], locked["converter.w_t"][late],
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        locked["converter.w_p"][late], locked["converter.w_t"][late], rtol=1e-9
+    )
 
 
 def test_brake_holds_the_car_on_a_ten_percent_grade_with_the_engine_idling(plant):
     params = default_parameters()
     grade = float(np.arctan(0.10))
     x0, modes = standstill_state(plant, params, grade=grade)
-    inputs = {"engine.throttle": 0.0, "engine.spark_advance": 0.42, "engine.phi": 1.0,
-              "engine.egr_area": 0.0, "converter.lockup_capacity": 0.0, "brake.command": 0.6,
-              "vehicle.grade": grade, "vehicle.wind": 0.0}
+    inputs = {
+        "engine.throttle": 0.0,
+        "engine.spark_advance": 0.42,
+        "engine.phi": 1.0,
+        "engine.egr_area": 0.0,
+        "converter.lockup_capacity": 0.0,
+        "brake.command": 0.6,
+        "vehicle.grade": grade,
+        "vehicle.wind": 0.0,
+    }
     res = simulate(plant, params, inputs, 10.0, x0=x0, modes=modes, dt=0.05)
     assert set(res.mode("brake.state")) == {"stuck"}
     assert np.max(np.abs(res["vehicle.v"])) < 1e-6
