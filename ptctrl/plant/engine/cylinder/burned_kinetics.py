@@ -22,6 +22,7 @@ gas, ``n_b = pV_b/(R̄T_b)``.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -77,9 +78,11 @@ def fingerprint() -> str:
     eq, kin = _emissions()
     T, V, n = ca.SX.sym("T"), ca.SX.sym("V"), ca.SX.sym("n")
     c = ca.SX.sym("c", 11)
-    rates = ca.Function("r", [T, c, V, n], [
-        kin.no_rate_from_equilibrium(T, c, V, n), kin.co_rate_from_equilibrium(T, c, V, n)
-    ])  # fmt: skip
+    rates = ca.Function(
+        "r",
+        [T, c, V, n],
+        [kin.no_rate_from_equilibrium(T, c, V, n), kin.co_rate_from_equilibrium(T, c, V, n)],
+    )
     return eq.equilibrium_mole_fractions.serialize() + rates.serialize()
 
 
@@ -111,31 +114,99 @@ def _rates_integrator(model: ClosedCycleModel, n: int, k: int) -> ca.Function:
     return ca.integrator(f"kinetics{k}", "cvodes", dae, 0.0, grid, {**opts, **model._jit_opts})
 
 
+def _sdirk_step(model: ClosedCycleModel, substeps: int) -> ca.Function:
+    """One node interval of the NO/CO pass by an L-stable SDIRK2 (Alexander), in SX.
+
+    ``(N [µmol], node data at both ends [T_b, V_b, c_e(11)] × 2, dt [s]) -> N``. NO and CO
+    are decoupled, so each stage is a scalar Newton solve per species (3 iterations; CO
+    is linear in ``N_CO``, so one is exact); the inputs are interpolated linearly as in
+    the CVODES pass. L-stability damps the microsecond CO relaxation at any step.
+    """
+    _, kin = _emissions()
+    n = ca.SX.sym("n", 2)
+    u = ca.SX.sym("u", 26)
+    dt = ca.SX.sym("dt")
+    g = 1 - 1 / math.sqrt(2)
+
+    def rate(y: ca.SX, s: float | ca.SX) -> ca.SX:
+        v = u[0:13] + s * (u[13:26] - u[0:13])
+        T_b, V_b, c_e = v[0], v[1], v[2:]
+        return (
+            ca.vertcat(
+                kin.no_rate_from_equilibrium(T_b, c_e, V_b, y[0] * _N_S),
+                kin.co_rate_from_equilibrium(T_b, c_e, V_b, y[1] * _N_S),
+            )
+            / _N_S
+        )
+
+    ysym = ca.SX.sym("y", 2)
+    ssym = ca.SX.sym("s")
+    r = rate(ysym, ssym)
+    rate_fn = ca.Function("r", [ysym, ssym, u], [r, ca.diag(ca.jacobian(r, ysym))])
+    h = dt / substeps
+    y = n
+    for j in range(substeps):
+        s0 = j / substeps
+        stages = []
+        for c, base in ((g, y), (1.0, None)):
+            start = y if base is not None else y + (1 - g) * h * stages[0]
+            Y = start
+            for _ in range(3):
+                f, df = rate_fn(Y, s0 + c / substeps, u)
+                Y = Y - (Y - start - g * h * f) / (1 - g * h * df)
+            stages.append((Y - start) / (g * h))
+        y = y + h * ((1 - g) * stages[0] + g * stages[1])
+    return ca.Function("kinetics_step", [n, u, dt], [y])
+
+
+def _sdirk_pass(model: ClosedCycleModel, n: int, k: int) -> ca.Function:
+    """``(N0, nodes [13 × (n+1)], dt) -> N at the nodes [2 × (n+1)]`` (compiled loop)."""
+    acc = _sdirk_step(model, model.kinetics_substeps).mapaccum(f"kin_acc{k}", n)
+    N0, nodes, dt = ca.MX.sym("N0", 2), ca.MX.sym("nodes", 13, n + 1), ca.MX.sym("dt")
+    traj = acc(N0, ca.vertcat(nodes[:, :-1], nodes[:, 1:]), dt)
+    return ca.Function(
+        f"kinetics_sdirk{k}", [N0, nodes, dt], [ca.horzcat(N0, traj)], model._jit_opts
+    )
+
+
 def kinetics_chain(
     model: ClosedCycleModel, P: ca.MX, thermo: list[ca.MX], bounds: list[tuple]
 ) -> list[ca.MX]:
     """MX trajectories ``[K_combustion, K_expansion]`` (2 × samples, µmol) of NO and CO.
 
     ``thermo`` are the phase state trajectories of the chain (initial column included),
-    ``bounds`` the phase angle intervals.
+    ``bounds`` the phase angle intervals. The kinetics use every ``model.kinetics_stride``-th
+    sample as a node (the phase's sample count must be a multiple of it).
     """
     eq, _ = _emissions()
     w = P[model.parameter_names.index("w")]
     phi = P[model.parameter_names.index("phi")]
+    stride = model.kinetics_stride
+    T, pp, ph = ca.SX.sym("T"), ca.SX.sym("p"), ca.SX.sym("phi")
+    # compiled with the model's JIT options: the equilibrium is the cost of this pass
+    equilibrium = ca.Function(
+        "equilibrium", [T, pp, ph], [eq.equilibrium_mole_fractions(T, pp, ph)], model._jit_opts
+    )
     n0 = ca.MX.zeros(2, 1)
     outs = []
     for k in (1, 2):
-        X = thermo[k]
-        n = model.points[k]
+        n = model.points[k] // stride
+        cols = list(range(0, n * stride + 1, stride))
+        X = thermo[k][:, cols]
         ta, tb = bounds[k]
         tau = np.linspace(0.0, 1.0, n + 1)
         theta = ta + ca.DM(tau).T * (tb - ta)
         zone = burned_zone_function(model, k).map(n + 1)(X, theta, ca.repmat(P, 1, n + 1))
         T_b, p, V_b = zone[0, :], zone[1, :], zone[2, :]
-        X_e = eq.equilibrium_mole_fractions.map(n + 1)(T_b, p, ca.repmat(phi, 1, n + 1))
+        X_e = equilibrium.map(n + 1)(T_b, p, ca.repmat(phi, 1, n + 1))
         # [i]_e = X_i p/(R̄ T) in mol/cm³ (R̄ = 8.314e6 Pa·cm³/(mol·K))
         c_e = X_e * ca.repmat(p / (8.314462618e6 * T_b), 11, 1)
         node = ca.vertcat(T_b, V_b, c_e)
+        if model.kinetics_method == "sdirk":
+            traj = _sdirk_pass(model, n, k)(n0, node, (tb - ta) / (n * w))
+            outs.append(traj)
+            n0 = traj[:, -1]
+            continue
         u = ca.vertcat(ca.DM(tau[:-1]).T, node[:, :-1], node[:, 1:])
         nf = _rates_integrator(model, n, k)(x0=n0, u=u, p=ca.vertcat(w, ta, tb))["xf"]
         outs.append(ca.horzcat(n0, nf))
@@ -144,9 +215,12 @@ def kinetics_chain(
 
 
 def kinetic_signals(
-    model: ClosedCycleModel, P: np.ndarray, thermo: list[np.ndarray], K: list[np.ndarray],
+    model: ClosedCycleModel,
+    P: np.ndarray,
+    thermo: list[np.ndarray],
+    K: list[np.ndarray],
     bounds: list[tuple],
-) -> dict[str, np.ndarray]:  # fmt: skip
+) -> dict[str, np.ndarray]:
     """ppm of kinetic and equilibrium NO, CO on the output grid (NaN in the compression)."""
     eq, _ = _emissions()
     i_no, i_co = eq.species_index("NO"), eq.species_index("CO")
@@ -167,7 +241,10 @@ def kinetic_signals(
         T_b, p, V_b = zone
         n_b = p * V_b / (8.314462618 * T_b)
         X_e = np.array(eq.equilibrium_mole_fractions.map(n)(T_b, p, np.full(n, phi)))
-        N = np.asarray(K[j]) * _N_S
+        K_j = np.asarray(K[j])
+        coarse = np.linspace(0.0, 1.0, K_j.shape[1])
+        fine = np.linspace(0.0, 1.0, n)
+        N = np.vstack([np.interp(fine, coarse, K_j[r]) for r in range(2)]) * _N_S
         cols["NO_ppm"].append(1e6 * N[0] / n_b)
         cols["CO_ppm"].append(1e6 * N[1] / n_b)
         cols["NO_eq_ppm"].append(1e6 * X_e[i_no])

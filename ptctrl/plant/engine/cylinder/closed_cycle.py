@@ -37,25 +37,28 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 import casadi as ca
 import numpy as np
 
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine import gas as mv_gas
-from ptctrl.plant.engine.cylinder import burn, burned_kinetics, geometry, thermo
-from ptctrl.plant.engine.cylinder.cache import cached_function
+from ptctrl.plant.engine.cylinder import burn, burned_kinetics, geometry, solution, thermo
+from ptctrl.plant.engine.cylinder.cache import cached_function, jit_options
 from ptctrl.plant.engine.cylinder.conditions import (
     BlizardKeckLaw,
     CycleConditions,
     CylinderGeometry,
     WiebeLaw,
 )
+from ptctrl.plant.engine.cylinder.rk4 import rk4_phase
+from ptctrl.plant.engine.cylinder.solution import ClosedCycleSolution
 from ptctrl.sim.compiled import compiler_available
 
 __all__ = [
     "PHASES",
+    "SCALES",
     "BlizardKeckLaw",
     "ClosedCycleModel",
     "ClosedCycleSolution",
@@ -67,52 +70,35 @@ __all__ = [
 PHASES = ("compression", "combustion", "expansion")
 _DEG = math.pi / 180.0
 _P_S, _T_S, _E_S = 1e5, 1e3, 1e2  # state scales: bar, 1000 K, 100 J
+#: Scales of the integrated states ``(pressure [Pa], temperature [K], energy [J])``.
+SCALES = (_P_S, _T_S, _E_S)
 _IVC, _EVO = -math.pi, math.pi
 
 
 _COMMON = (
-    "bore", "stroke", "rod", "compression_ratio", "w", "m", "theta_spark", "phi", "x_dil",
-    "T_ivc", "T_wall", "p_exhaust", "p_crankcase", "hohenberg_c", "hohenberg_offset", "lhv",
-    "eps_start", "eps_end",
-)  # fmt: skip
+    "bore",
+    "stroke",
+    "rod",
+    "compression_ratio",
+    "w",
+    "m",
+    "theta_spark",
+    "phi",
+    "x_dil",
+    "T_ivc",
+    "T_wall",
+    "p_exhaust",
+    "p_crankcase",
+    "hohenberg_c",
+    "hohenberg_offset",
+    "lhv",
+    "eps_start",
+    "eps_end",
+)
 _BURN = {
     "wiebe": ("wiebe_a", "wiebe_m", "wiebe_duration", "wiebe_delay"),
     "bk": ("valve_diameter", "valve_lift", "kernel_radius"),
 }
-
-
-@dataclass(frozen=True)
-class ClosedCycleSolution:
-    """States of a closed cycle on its output grid and the energy numbers.
-
-    Attributes
-    ----------
-    theta
-        Crank angle from firing TDC [rad] (phase ends appear twice: before/after the switch).
-    phase
-        Phase index (0 compression, 1 combustion, 2 expansion) of each sample.
-    signals
-        Arrays by name, SI units: ``p``, ``T_u`` (NaN after combustion), ``T_b`` (NaN
-        before), ``x_b``, ``m_b``, ``V``, ``dV`` [m³/rad], ``W`` (work done so far),
-        ``Q`` (wall heat so far), ``Q_chem`` (chemical energy released so far),
-        ``dQ_chem`` [J/rad], ``dQ_wall`` [J/rad], ``torque`` (gas torque (p − p_cc)dV/dθ),
-        ``U_t``, ``S_L``, ``r_flame`` (Blizard–Keck only, NaN otherwise).
-    summary
-        ``W``, ``Q``, ``E_chem`` (releasable chemical energy m·q_c), ``E_fuel``
-        (m_fuel·LHV), ``U_ivc``, ``U_evo``, ``residual`` (``(U_ivc − U_evo − W − Q)/E_chem``),
-        ``T_evo``, ``p_evo``, ``T_exhaust``, ``x_b_evo``, ``m_fuel``, switch angles
-        ``theta_c0``, ``theta_c1`` [rad].
-    """
-
-    theta: np.ndarray
-    phase: np.ndarray
-    signals: dict[str, np.ndarray]
-    summary: dict[str, float]
-    geometry: CylinderGeometry
-    conditions: CycleConditions
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.signals[name]
 
 
 class ClosedCycleModel:
@@ -133,6 +119,18 @@ class ClosedCycleModel:
         model, used by the multi-cycle engine); ``"equilibrium"``: dissociating products in
         11-species equilibrium (:class:`~.thermo.EquilibriumBurnedGas`, from the emissions
         package), which lowers the peak burned temperature by ~150 K.
+    fixed
+        Parameters by name whose values are folded into the expressions as constants (the
+        entries of ``P`` are then ignored): a faster function for one engine.
+    kinetics_stride
+        Use every n-th output sample as a node of the NO/CO pass (coarser and faster).
+    single_zone
+        Integrator of the (smooth, non-stiff) compression and expansion: ``"cvodes"``
+        (adaptive, reference) or ``"rk4"`` (classical Runge–Kutta with one step per output
+        sample, compiled; several times cheaper at ≤ 5° steps).
+    kinetics_method
+        ``"cvodes"`` (adaptive, reference) or ``"sdirk"`` (fixed-step L-stable SDIRK2 with
+        three substeps per node interval, compiled; several times faster).
     emissions
         Add the kinetic NO and CO of the burned zone (:mod:`.burned_kinetics`; needs the
         emissions package): signals ``NO_ppm``, ``CO_ppm``, ``NO_eq_ppm``, ``CO_eq_ppm``
@@ -145,6 +143,10 @@ class ClosedCycleModel:
         *,
         burned_gas: str = "frozen",
         emissions: bool = False,
+        fixed: dict[str, float] | None = None,
+        kinetics_stride: int = 1,
+        kinetics_method: str = "cvodes",
+        single_zone: str = "cvodes",
         points: tuple[int, int, int] = (36, 240, 90),
         rtol: float = 1e-8,
         atol: float = 1e-10,
@@ -159,6 +161,20 @@ class ClosedCycleModel:
         if emissions and not burned_kinetics.kinetics_available():
             raise ParameterError("NO/CO kinetics need the emissions package (not available)")
         self.emissions = bool(emissions)
+        self.fixed = {k: float(v) for k, v in (fixed or {}).items()}
+        self.kinetics_stride = int(kinetics_stride)
+        if kinetics_method not in ("cvodes", "sdirk"):
+            raise ParameterError(f"unknown kinetics method {kinetics_method!r}")
+        self.kinetics_method = kinetics_method
+        self.kinetics_substeps = 3
+        if single_zone not in ("cvodes", "rk4"):
+            raise ParameterError(f"unknown single-zone integrator {single_zone!r}")
+        self.single_zone = single_zone
+        if self.emissions and any(n % self.kinetics_stride for n in points[1:]):
+            raise ParameterError("combustion and expansion samples must be multiples of the stride")
+        unknown = sorted(set(self.fixed) - set(_COMMON + _BURN[burn]))
+        if unknown:
+            raise ParameterError(f"unknown fixed closed-cycle parameters {unknown}")
         self._jit_opts: dict = {}
         self.points = tuple(int(n) for n in points)
         self.rtol, self.atol = float(rtol), float(atol)
@@ -204,12 +220,15 @@ class ClosedCycleModel:
         return np.array([float(values[n]) for n in self.parameter_names])
 
     # -- model equations ------
-    def _unpack(self, P: ca.SX) -> dict[str, ca.SX]:
-        return {n: P[i] for i, n in enumerate(self.parameter_names)}
+    def _unpack(self, P: ca.SX | ca.MX) -> dict[str, ca.SX]:
+        return {n: self.fixed.get(n, P[i]) for i, n in enumerate(self.parameter_names)}
 
     def angles(self, P: ca.SX | ca.MX) -> tuple:
         """Switch angles ``(θ_c0, θ_c1)`` [rad] of the parameters ``P``."""
-        q = {n: P[i] for i, n in enumerate(self.parameter_names)}
+        return self.switch_angles(self._unpack(P))
+
+    def switch_angles(self, q: dict) -> tuple:
+        """Switch angles ``(θ_c0, θ_c1)`` [rad] of the parameters by name ``q``."""
         if self.burn == "bk":
             return q["theta_spark"], _EVO + 0 * q["theta_spark"]
         theta0 = q["theta_spark"] + q["wiebe_delay"]
@@ -226,7 +245,9 @@ class ClosedCycleModel:
             "V": V,
             "dV": dV,
             "A_w": geometry.wall_area(V, q["bore"]),
-            "sp": mv_gas.mean_piston_speed(q["stroke"], q["w"]),
+            # the heat transfer and the inlet speed see the cycle's (latched) speed "w_sp"
+            # where it differs from the crank speed "w" (multi-cycle engine)
+            "sp": mv_gas.mean_piston_speed(q["stroke"], q.get("w_sp", q["w"])),
             "gas": gas,
             "burned": thermo.burned_gas_model(self.burned_gas, gas),
         }
@@ -270,10 +291,17 @@ class ClosedCycleModel:
         rates += [p * c["dV"] / _E_S, dQ / _E_S]
         nan = ca.SX(math.nan)
         sig = {
-            "p": p, "T_u": nan if burned else T, "T_b": T if burned else nan,
-            "x_b": 1.0 if burned else 0.0, "m_b": m if burned else 0.0,
-            "dQ_chem": 0.0, "dQ_wall": dQ, "U_t": nan, "S_L": nan, "r_flame": nan,
-        }  # fmt: skip
+            "p": p,
+            "T_u": nan if burned else T,
+            "T_b": T if burned else nan,
+            "x_b": 1.0 if burned else 0.0,
+            "m_b": m if burned else 0.0,
+            "dQ_chem": 0.0,
+            "dQ_wall": dQ,
+            "U_t": nan,
+            "S_L": nan,
+            "r_flame": nan,
+        }
         return {"rates": ca.vertcat(*rates), "signals": sig, "c": c}
 
     def _combustion(self, q: dict, theta: ca.SX, x: ca.SX) -> dict:
@@ -285,9 +313,13 @@ class ClosedCycleModel:
         extra = {"U_t": nan, "S_L": nan, "r_flame": nan}
         dm_e = None
         if self.burn == "wiebe":
+            # frozen beyond the phase end θ_c1 (where the two-zone equations would meet
+            # m_u -> 0): an integrator that steps past the switch before it is located
+            # (multi-cycle engine) stays finite; the closed cycle stops exactly at θ_c1
             args = self._wiebe_args(q)
-            x_b = burn.wiebe_fraction(theta, *args)
-            dm_b = m * burn.wiebe_rate(theta, *args)
+            theta_end = self.switch_angles(q)[1]
+            x_b = burn.wiebe_fraction(ca.fmin(theta, theta_end), *args)
+            dm_b = ca.if_else(theta < theta_end, m * burn.wiebe_rate(theta, *args), 0.0)
         else:
             y_e, x_b = x[5], x[6]
             rho_u = p / (gas.R_u * T_u)
@@ -319,10 +351,22 @@ class ClosedCycleModel:
         if dm_e is not None:
             rates += [dm_e / m, dm_b / m]
         sig = {
-            "p": p, "T_u": T_u, "T_b": T_b, "x_b": x_b, "m_b": m_b,
-            "dQ_chem": gas.q_c * dm_b, "dQ_wall": Q_u + Q_b, **extra,
-        }  # fmt: skip
+            "p": p,
+            "T_u": T_u,
+            "T_b": T_b,
+            "x_b": x_b,
+            "m_b": m_b,
+            "dQ_chem": gas.q_c * dm_b,
+            "dQ_wall": Q_u + Q_b,
+            **extra,
+        }
         return {"rates": ca.vertcat(*rates), "signals": sig, "c": c}
+
+    def phase_rates(self, k: int, q: dict, theta: ca.SX, x: ca.SX) -> dict:
+        """Phase ``k`` (0 compression, 1 combustion, 2 expansion) at crank angle ``θ``:
+        ``{"rates": dx/dθ of the scaled states, "signals": {...}, "c": {V, dV, gas, ...}}``
+        for parameters by name ``q`` (the names of :attr:`parameter_names`)."""
+        return self._phase(k, q, theta, x)
 
     def _phase(self, k: int, q: dict, theta: ca.SX, x: ca.SX) -> dict:
         if k == 1:
@@ -342,17 +386,15 @@ class ClosedCycleModel:
             daes.append({"x": x, "t": tau, "p": ca.vertcat(P, ta, tb), "ode": ode})
         return daes
 
-    def _transitions(self) -> tuple[ca.Function, ca.Function, ca.Function]:
-        P = ca.SX.sym("P", len(self.parameter_names))
-        q = self._unpack(P)
-        th = ca.SX.sym("theta")
+    def start_of_combustion(self, q: dict, th: ca.SX, x1: ca.SX) -> ca.SX:
+        """Combustion-phase state at ``θ_c0`` from the compression state ``x1`` (scaled).
+
+        A burned kernel at the adiabatic flame temperature of the unburned gas (notes):
+        the mass ``ε_start·m`` (Wiebe) or the sphere of radius ``r₀`` (Blizard–Keck); the
+        pressure rises so that both zones fill the volume.
+        """
         c = self._common(q, th)
         gas, burned_gas, V, m = c["gas"], c["burned"], c["V"], q["m"]
-        # IVC: unburned charge at T_ivc
-        V0 = geometry.volume(_IVC, q["bore"], q["stroke"], q["rod"], q["compression_ratio"])
-        start = ca.Function("ivc", [P], [ca.vertcat(m * gas.R_u * q["T_ivc"] / V0 / _P_S, 0, 0)])
-        # start of combustion: a kernel at the adiabatic flame temperature (notes)
-        x1 = ca.SX.sym("x1", 3)
         p = x1[0] * _P_S
         T_u = p * V / (m * gas.R_u)
         T_ad = thermo.burned_temperature_at_enthalpy(gas.h_u(T_u), p, burned_gas)
@@ -363,14 +405,17 @@ class ClosedCycleModel:
             h = geometry.clearance_height(V, q["bore"])
             V_f0, _ = burn.flame_geometry(q["kernel_radius"], h, q["bore"] / 2)
             y_b0 = V_f0 / (v_b * m)
-        # the kernel expands: p such that both zones fill V (v ∝ 1/p)
-        p_new = p * m * (y_b0 * v_b + (1 - y_b0) * gas.R_u * T_u / p) / V
+        p_new = p * m * (y_b0 * v_b + (1 - y_b0) * gas.R_u * T_u / p) / V  # v ∝ 1/p
         x2 = [p_new / _P_S, T_u / _T_S, T_ad / _T_S, x1[1], x1[2]]
         if self.burn == "bk":
             x2 += [y_b0, y_b0]
-        soc = ca.Function("soc", [x1, P, th], [ca.vertcat(*x2)])
-        # end of combustion: mix the remainder at constant volume and energy
-        xc = ca.SX.sym("xc", self.state_size(1))
+        return ca.vertcat(*x2)
+
+    def end_of_combustion(self, q: dict, th: ca.SX, xc: ca.SX) -> ca.SX:
+        """Expansion-phase state at ``θ_c1``: the unburned remainder mixed in at constant
+        volume and internal energy (:func:`~.thermo.mixed_temperature`)."""
+        c = self._common(q, th)
+        gas, burned_gas, V, m = c["gas"], c["burned"], c["V"], q["m"]
         p, T_u, T_b = xc[0] * _P_S, xc[1] * _T_S, xc[2] * _T_S
         x_b = burn.wiebe_fraction(th, *self._wiebe_args(q)) if self.burn == "wiebe" else xc[6]
         if self.burned_gas == "frozen":
@@ -383,7 +428,20 @@ class ClosedCycleModel:
                 h, hT, _, v, vT, _ = burned_gas.properties(T_mix, p)
                 T_mix = T_mix - (h - p * v - u_target) / (hT - p * vT)
             x3 = [p * m * burned_gas.properties(T_mix, p)[3] / V / _P_S, T_mix / _T_S]
-        eoc = ca.Function("eoc", [xc, P, th], [ca.vertcat(*x3, xc[3], xc[4])])
+        k = self._energy_index(1)
+        return ca.vertcat(*x3, xc[k], xc[k + 1])
+
+    def _transitions(self) -> tuple[ca.Function, ca.Function, ca.Function]:
+        P = ca.SX.sym("P", len(self.parameter_names))
+        q = self._unpack(P)
+        th = ca.SX.sym("theta")
+        gas, m = thermo.GasMixture(q["phi"], q["x_dil"], q["lhv"]), q["m"]
+        V0 = geometry.volume(_IVC, q["bore"], q["stroke"], q["rod"], q["compression_ratio"])
+        start = ca.Function("ivc", [P], [ca.vertcat(m * gas.R_u * q["T_ivc"] / V0 / _P_S, 0, 0)])
+        x1 = ca.SX.sym("x1", 3)
+        soc = ca.Function("soc", [x1, P, th], [self.start_of_combustion(q, th, x1)])
+        xc = ca.SX.sym("xc", self.state_size(1))
+        eoc = ca.Function("eoc", [xc, P, th], [self.end_of_combustion(q, th, xc)])
         return start, soc, eoc
 
     def _wiebe_args(self, q: dict) -> tuple:
@@ -408,15 +466,33 @@ class ClosedCycleModel:
         T_exh = T_evo * (q["p_exhaust"] / p_evo) ** ((g - 1) / g)  # 4.22 corrected
         m_fuel = m * gas.fuel_mass_fraction
         out = ca.vertcat(
-            W, Q, E_chem, m_fuel * q["lhv"], U0, U1, (U0 - U1 - W - Q) / E_chem,
-            T_evo, p_evo, T_exh, m_fuel,
-        )  # fmt: skip
+            W,
+            Q,
+            E_chem,
+            m_fuel * q["lhv"],
+            U0,
+            U1,
+            (U0 - U1 - W - Q) / E_chem,
+            T_evo,
+            p_evo,
+            T_exh,
+            m_fuel,
+        )
         return ca.Function("summary", [x_end, P], [out])
 
     SUMMARY = (
-        "W", "Q", "E_chem", "E_fuel", "U_ivc", "U_evo", "residual", "T_evo", "p_evo",
-        "T_exhaust", "m_fuel",
-    )  # fmt: skip
+        "W",
+        "Q",
+        "E_chem",
+        "E_fuel",
+        "U_ivc",
+        "U_evo",
+        "residual",
+        "T_evo",
+        "p_evo",
+        "T_exhaust",
+        "m_fuel",
+    )
 
     def _options(self) -> dict:
         return {"abstol": self.atol, "reltol": self.rtol, "max_num_steps": 200_000}
@@ -429,7 +505,9 @@ class ClosedCycleModel:
         self._jit_opts = dict(jit_opts)
         opts = {**self._options(), **jit_opts}
         ints = [
-            ca.integrator(f"cc_{PHASES[k]}", "cvodes", daes[k], 0.0, list(grid), opts)
+            rk4_phase(f"cc_{PHASES[k]}", daes[k], len(grid), jit_opts)
+            if k != 1 and self.single_zone == "rk4"
+            else ca.integrator(f"cc_{PHASES[k]}", "cvodes", daes[k], 0.0, list(grid), opts)
             for k, grid in enumerate(self._grids())
         ]
         start, soc, eoc = self._transitions()
@@ -461,7 +539,10 @@ class ClosedCycleModel:
             h.update(fn.serialize().encode())
         for fn in (*self._transitions(), self._summary_function()):
             h.update(fn.serialize().encode())
-        h.update(repr((self.points, self.emissions, sorted(self._options().items()))).encode())
+        h.update(repr((self.points, self.emissions, self.kinetics_stride)).encode())
+        h.update(repr((self.kinetics_method, self.kinetics_substeps, self.single_zone)).encode())
+        h.update(repr(sorted(self._options().items())).encode())
+        h.update(repr(jit_options("", "")["jit_options"]["flags"]).encode())
         if self.emissions:
             h.update(burned_kinetics.fingerprint().encode())
         h.update(ca.__version__.encode())
@@ -482,31 +563,10 @@ class ClosedCycleModel:
     def observers(self) -> list[ca.Function]:
         """Per phase ``obs(x, θ, P) -> signals`` (SX), in :data:`OBSERVED` order."""
         if self._observers is None:
-            P = ca.SX.sym("P", len(self.parameter_names))
-            q = self._unpack(P)
-            th = ca.SX.sym("theta")
-            fns = []
-            for k in range(3):
-                x = ca.SX.sym("x", self.state_size(k))
-                out = self._phase(k, q, th, x)
-                s, c = out["signals"], out["c"]
-                torque = (s["p"] - q["p_crankcase"]) * c["dV"]
-                e = self._energy_index(k)
-                vals = {**s, "V": c["V"], "dV": c["dV"], "W": x[e] * _E_S, "Q": x[e + 1] * _E_S}
-                vals["Q_chem"] = c["gas"].q_c * s["m_b"]
-                vals["torque"] = torque
-                fns.append(
-                    ca.Function(
-                        f"obs{k}", [x, th, P], [ca.vertcat(*(vals[n] for n in self.OBSERVED))]
-                    )
-                )
-            self._observers = fns
+            self._observers = solution.observer_functions(self)
         return self._observers
 
-    OBSERVED = (
-        "p", "T_u", "T_b", "x_b", "m_b", "V", "dV", "W", "Q", "Q_chem", "dQ_chem", "dQ_wall",
-        "torque", "U_t", "S_L", "r_flame",
-    )  # fmt: skip
+    OBSERVED = solution.OBSERVED
 
     # -- evaluation ------
     def solve(self, geo: CylinderGeometry, cond: CycleConditions) -> ClosedCycleSolution:
@@ -519,35 +579,7 @@ class ClosedCycleModel:
         self, P: np.ndarray, out: list[np.ndarray], geo: CylinderGeometry, cond: CycleConditions
     ) -> ClosedCycleSolution:
         """Assemble a :class:`ClosedCycleSolution` from the raw outputs of :attr:`function`."""
-        th0, th1 = (float(v) for v in np.ravel(out[3]))
-        bounds = [(_IVC, th0), (th0, th1), (th1, _EVO)]
-        thetas, phases, columns = [], [], []
-        for k, (ta, tb) in enumerate(bounds):
-            X = np.asarray(out[k])
-            tau = np.linspace(0.0, 1.0, X.shape[1])
-            theta = ta + tau * (tb - ta)
-            obs = self.observers()[k].map(X.shape[1])
-            vals = np.array(
-                obs(X, theta.reshape(1, -1), np.tile(P.reshape(-1, 1), (1, X.shape[1])))
-            )
-            thetas.append(theta)
-            phases.append(np.full(theta.size, k))
-            columns.append(vals)
-        values = np.hstack(columns)
-        signals = {n: values[i] for i, n in enumerate(self.OBSERVED)}
-        summary = dict(zip(self.SUMMARY, map(float, np.ravel(out[4])), strict=True))
-        summary |= {"theta_c0": th0, "theta_c1": th1, "x_b_evo": float(signals["x_b"][-1])}
-        if self.emissions:
-            signals |= burned_kinetics.kinetic_signals(self, P, out[:3], out[5:7], bounds)
-            summary |= {
-                "no_ppm": float(signals["NO_ppm"][-1]),
-                "co_ppm": float(signals["CO_ppm"][-1]),
-            }
-        if np.any(~np.isfinite(signals["p"])):
-            raise ParameterError(f"closed cycle did not integrate (non-finite pressure) for {cond}")
-        return ClosedCycleSolution(
-            np.concatenate(thetas), np.concatenate(phases), signals, summary, geo, cond
-        )
+        return solution.assemble(self, P, out, geo, cond)
 
 
 def _u_burned(burned: thermo.FrozenBurnedGas | thermo.EquilibriumBurnedGas, T, p):
