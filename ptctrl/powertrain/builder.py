@@ -19,10 +19,11 @@ from ptctrl.plant.parameters import ParameterSet, load_parameters, packaged_para
 __all__ = ["ENGINES", "build_powertrain", "default_parameters"]
 
 #: Engine variants :func:`build_powertrain` knows.
-ENGINES = ("mvem",)
+ENGINES = ("mvem", "multicycle")
 
 _PARAMETER_FILES = {
     "mvem": ("sedan_engine_mvem", "honda_crv_converter", "sedan_driveline"),
+    "multicycle": ("honda_crv_converter", "sedan_driveline"),
 }
 
 
@@ -31,6 +32,10 @@ def _engine(variant: str) -> Component:
         from ptctrl.plant.engine import MeanValueEngine
 
         return MeanValueEngine("engine")
+    if variant == "multicycle":
+        from ptctrl.plant.engine.multicycle import MultiCycleEngine
+
+        return MultiCycleEngine("engine")
     raise AssemblyError(f"unknown engine variant '{variant}'; known: {', '.join(ENGINES)}")
 
 
