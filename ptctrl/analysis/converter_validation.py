@@ -384,11 +384,13 @@ def sine_sweep(
 
     Parameters
     ----------
+    plant, model, input, amplitude, outputs, samples_per_period, settle_periods, fit_periods, options
+        As :func:`sine_sweep_point`.
+    frequencies_hz
+        Excitation frequencies [Hz].
     J0
         If given, the dB values are of ``G/G₀`` with ``G₀ = 1/(J₀ s)`` (gain × ``J₀ ω``),
         as the normalised transfer functions; ``J0`` in kg·m².
-    Others
-        As :func:`sine_sweep_point`.
     """
     return tuple(
         sine_sweep_point(
