@@ -14,6 +14,7 @@ import importlib
 import json
 from pathlib import Path
 
+import ptctrl.plant.engine.multicycle  # noqa: F401  (so parameter files can name MultiCycleEngine)
 from ptctrl.analysis.engine_cycle import EngineCycleResult, engine_cycle
 
 __all__ = ["EXTENSION_MODULES", "format_cycle", "register", "run_cycle"]

@@ -139,10 +139,13 @@ class MultiCycleEngine(Component):
     wiebe_duration = _p("rad", 60 * _DEG, "Wiebe burn duration", positive=True)
     wiebe_delay = _p("rad", 0.0, "ignition delay from spark to start of combustion", lower=0.0)
     p_crankcase = _p("Pa", 1.0e5, "pressure under the pistons (4.45)", positive=True)
-    spark_mbt_0 = _p("rad", 16 * _DEG, "MBT advance at zero speed, WOT (calibrated)")
-    spark_mbt_w = _p("s", 3.0 * _DEG / (1000 * _RPM), "MBT advance per crank speed")
-    spark_mbt_load = _p("rad", 12 * _DEG, "MBT advance added at zero manifold pressure")
-    spark_mbt_egr = _p("rad", 30 * _DEG, "MBT advance per unit EGR fraction")
+    # MBT of the closed cycle (max gross work, frozen gas, Wiebe 5/2/60°), fitted over
+    # 1000-5000 rpm and p_m 0.35-0.95 bar (error < 0.7°): almost constant, as a burn fixed in
+    # crank degrees has no speed or load trend
+    spark_mbt_0 = _p("rad", 24.4 * _DEG, "MBT advance at zero speed, WOT (calibrated)")
+    spark_mbt_w = _p("s", 0.61 * _DEG / (1000 * _RPM), "MBT advance per crank speed")
+    spark_mbt_load = _p("rad", -1.66 * _DEG, "MBT advance added at zero manifold pressure")
+    spark_mbt_egr = _p("rad", 0.0, "MBT advance per unit EGR fraction (none: fixed burn)")
     # -- manifolds, throttle, EGR (as MeanValueEngine)
     p_amb = _p("Pa", 1.0e5, "ambient pressure", positive=True)
     T_amb = _p("K", 293.0, "ambient temperature", positive=True)
@@ -226,6 +229,7 @@ class MultiCycleEngine(Component):
             }
             self.cyl[i]["pressure"] = self.add_algebraic(f"cyl{i}_pressure", "Pa")
             self.cyl[i]["stroke"] = self.add_algebraic(f"cyl{i}_stroke", "1")
+            self.cyl[i]["mass"] = self.add_algebraic(f"cyl{i}_mass", "kg")
         for name_, unit in (
             ("mdot_throttle", "kg/s"),
             ("mdot_egr", "kg/s"),
@@ -281,6 +285,11 @@ class MultiCycleEngine(Component):
         V = geometry.volume(psi, self.bore, self.stroke, self.rod, self.compression_ratio)
         rates = {k: 0.0 for k in s}
         out = {"p": s["p"], "m_in": 0.0, "m_out": 0.0, "n_no_out": 0.0, "n_co_out": 0.0}
+        # in-cylinder charge (Fig. 4.28): filled and emptied in proportion to the displacement
+        V_c = geometry.clearance_volume(self.bore, self.stroke, self.compression_ratio)
+        share = (V - V_c) / geometry.displaced_volume(self.bore, self.stroke)
+        open_stroke = (psi < -math.pi) if mode == "induction" else (psi >= math.pi)
+        mass = ca.if_else(open_stroke, q["m"] * share, q["m"]) if mode != "combustion" else q["m"]
         mixture = thermo.GasMixture(q["phi"], q["x_dil"], q["lhv"])
         theta_c0, theta_c1 = self.model.switch_angles(q)
         V_evo = geometry.volume(math.pi, self.bore, self.stroke, self.rod, self.compression_ratio)
@@ -330,6 +339,7 @@ class MultiCycleEngine(Component):
             eq.add(eq.der(state) - rates[key])
         eq.add(self.cyl[i]["pressure"].sym - out["p"])
         eq.add(self.cyl[i]["stroke"].sym - ca.floor((psi + 2 * math.pi) / math.pi))
+        eq.add(self.cyl[i]["mass"].sym - mass)
         out |= {"psi": psi, "dV": dV, "f_fuel": q["f_fuel"], "x_d": s["x_dil"], "m_gas": s["m_gas"]}
         return out
 

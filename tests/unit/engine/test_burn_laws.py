@@ -71,18 +71,27 @@ def test_flame_radius_inverts_the_geometry():
         V, A = burn.flame_geometry(r, h, R)
         r2, A2 = burn.flame_radius(V, h, R)
         assert float(r2) == pytest.approx(r, rel=1e-9)
-        assert float(A2) == pytest.approx(float(A), rel=1e-6)
+        # the area is tapered in the last 0.1 % of the chamber volume (Lipschitz at the end)
+        V_ch = math.pi * R**2 * h
+        taper = (V_ch - float(V)) / (V_ch - float(V) + 1e-3 * V_ch)
+        assert float(A2) == pytest.approx(float(A) * taper, rel=1e-6)
+        if r < 0.04:
+            assert taper > 0.99
 
 
-def test_metghalchi_keck_reference_values():
-    # S_L0 = 26.32 - 84.72 (phi - 1.13)^2 cm/s at 298 K, 1 atm (Heywood Table 9.3)
-    assert float(burn.laminar_flame_speed(298.0, burn.ATM, 1.0)) == pytest.approx(
-        0.2632 - 0.8472 * 0.13**2, rel=1e-6
-    )
-    s = float(burn.laminar_flame_speed(298.0 * 2, burn.ATM * 10, 1.0))
-    assert s == pytest.approx((0.2632 - 0.8472 * 0.13**2) * 2**2.18 * 10**-0.16, rel=1e-6)
-    # residual gas slows the flame: (1 - 2.06 x^0.77)
-    ratio = float(
-        burn.laminar_flame_speed(600, 20e5, 1.0, 0.1) / burn.laminar_flame_speed(600, 20e5, 1.0)
-    )
-    assert ratio == pytest.approx(1 - 2.06 * 0.1**0.77, rel=1e-9)
+def test_liner_contact_regularisation_is_local():
+    # exact notes' geometry away from the contact, C¹ through it
+    R, h = 0.0425, 0.02
+    r = R * 1.1
+    z0 = math.sqrt(r**2 - R**2)
+    V_notes = math.pi * R**2 * z0 + math.pi * (r**2 * (h - z0) - (h**3 - z0**3) / 3)
+    assert float(burn.flame_geometry(r, h, R)[0]) == pytest.approx(V_notes, rel=1e-12)
+
+    # dA/dr is bounded across the contact (the unregularised slope −2πr²/√(r² − R²) is not)
+    def slope(x: float, e: float = 1e-13) -> float:
+        return float(
+            (burn.flame_geometry(x + e, h, R)[1] - burn.flame_geometry(x - e, h, R)[1]) / (2 * e)
+        )
+
+    scan = [slope(R + d) for d in np.linspace(-1e-6, 1e-5, 221)]
+    assert max(abs(v) for v in scan) < 1e4

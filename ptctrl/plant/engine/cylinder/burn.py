@@ -22,6 +22,7 @@ Laminar flame speed (missing in the thesis): Metghalchi–Keck for iso-octane
 
 from __future__ import annotations
 
+import functools
 import math
 
 import casadi as ca
@@ -151,14 +152,28 @@ def flame_geometry(r: Num, h: Num, R: Num) -> tuple[Num, Num]:
     flame spans the whole bore),
     ``V_f = πR² z₀ + π[r²(z_top − z₀) − (z_top³ − z₀³)/3]``, ``A_f = 2πr(z_top − z₀)``.
     This gives ``(2/3)πr³, 2πr²`` for ``r ≤ h, R``; ``πh(r² − h²/3), 2πrh`` for
-    ``h < r ≤ R``; and the notes' liner-cut forms beyond. ``A_f = dV_f/dr``.
+    ``h < r ≤ R``; and the notes' liner-cut forms beyond (with the contact regularised
+    over 2e-3 R, see the code). ``A_f = dV_f/dr``.
     """
     z_top = ca.fmin(r, h)
-    # if_else (not sqrt(fmax(., 0))) so that the derivative is 0, not 0·∞, inside the bore
-    z0 = ca.fmin(ca.if_else(r > R, ca.sqrt(r**2 - R**2), 0.0 * r), z_top)
+    # z₀ = √(r² − R²) for r > R has an infinite slope where the flame touches the liner,
+    # which stalls integrators of the sensitivity equations; z₀ = u²/√(u³ + ε⁶), u = r² − R²,
+    # ε = 2e-3 R, is 0 inside the bore, C¹ at the contact and equal to √u to O(ε⁶/u³) beyond
+    # (it differs from √u only while the flame is within ~0.1 mm of the liner)
+    u = r**2 - R**2
+    up = ca.fmax(u, 0.0)
+    z0 = ca.fmin(ca.if_else(u > 0, up**2 / ca.sqrt(up**3 + (2e-3 * R) ** 6), 0.0 * r), z_top)
     V = math.pi * R**2 * z0 + math.pi * (r**2 * (z_top - z0) - (z_top**3 - z0**3) / 3)
     A = 2 * math.pi * r * (z_top - z0)
     return V, A
+
+
+@functools.lru_cache(maxsize=1)
+def _volume_and_slope() -> ca.Function:
+    """``(r, h, R) -> (V_f, dV_f/dr)`` of :func:`flame_geometry`."""
+    r, h, R = ca.SX.sym("r"), ca.SX.sym("h"), ca.SX.sym("R")
+    V, _ = flame_geometry(r, h, R)
+    return ca.Function("flame_volume", [r, h, R], [V, ca.jacobian(V, r)])
 
 
 def flame_radius(V_f: Num, h: Num, R: Num, iterations: int = 24) -> tuple[Num, Num]:
@@ -167,9 +182,10 @@ def flame_radius(V_f: Num, h: Num, R: Num, iterations: int = 24) -> tuple[Num, N
     ``V_f(r)`` of :func:`flame_geometry` increases monotonically from 0 to the chamber
     volume ``πR²h`` at ``r_max = √(R² + h²)``; the radius is bracketed by bisection (a
     fixed number of steps, so the result is a plain expression) and polished with one
-    Newton step, which also gives the right derivative ``dr/dV_f = 1/A_f`` for
+    Newton step, which also gives the right derivative ``dr/dV_f = 1/V_f'(r)`` for
     Jacobians and sensitivities. A volume beyond the chamber gives ``r_max`` and
-    ``A_f = 0`` (the flame has reached every wall).
+    ``A_f = 0`` (the flame has reached every wall); in the last 0.1 % of the chamber volume
+    the area is tapered so that it vanishes linearly (see the code).
     """
     r_max = ca.sqrt(R**2 + h**2)
     lo, hi = 0.0 * r_max, r_max
@@ -180,8 +196,17 @@ def flame_radius(V_f: Num, h: Num, R: Num, iterations: int = 24) -> tuple[Num, N
         lo = ca.if_else(below, mid, lo)
         hi = ca.if_else(below, hi, mid)
     r_b = 0.5 * (lo + hi)
-    v_b, a_b = flame_geometry(r_b, h, R)
-    step = ca.if_else(a_b > 1e-12 * R**2, (V_f - v_b) / ca.fmax(a_b, 1e-30), 0.0)
+    # Newton step with the exact dV_f/dr (automatic differentiation of flame_geometry): then
+    # dr/dV_f = 1/V_f'(r) exactly and the derivative of the bisection iterate (which has no
+    # meaning) cancels from Jacobians and sensitivities
+    v_b, dv_b = _volume_and_slope()(r_b, h, R)
+    step = ca.if_else(dv_b > 1e-12 * R**2, (V_f - v_b) / ca.fmax(dv_b, 1e-30), 0.0)
     r = ca.fmin(ca.fmax(r_b + step, 0.0), r_max)
     _, area = flame_geometry(r, h, R)
+    # near the filled chamber A_f vanishes like the square root of the remaining volume
+    # ΔV, a non-Lipschitz law (finite-time arrival, ill-defined sensitivities); the factor
+    # ΔV/(ΔV + 1e-3 V_ch) makes it Lipschitz and acts only in the last 0.1 % of the volume
+    V_ch = math.pi * R**2 * h
+    dV = ca.fmax(V_ch - V_f, 0.0)
+    area = area * dV / (dV + 1e-3 * V_ch)
     return r, area
