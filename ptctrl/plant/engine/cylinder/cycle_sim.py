@@ -87,6 +87,7 @@ class CycleRecord:
     co_ppm: float = math.nan
     no_mol: float = math.nan
     co_mol: float = math.nan
+    pressure: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
 
 @dataclass
@@ -110,10 +111,16 @@ class MultiCycleResult:
         return float(self.t[-1] - self.t[0]) / max(self.wall_time_s, 1e-12)
 
     def cycle_table(self) -> Any:
-        """The cycle records as a :class:`pandas.DataFrame`."""
+        """The cycle records as a :class:`pandas.DataFrame` (without the pressure traces)."""
         import pandas as pd
 
-        return pd.DataFrame([vars(c) for c in self.cycles])
+        rows = [{k: v for k, v in vars(c).items() if k != "pressure"} for c in self.cycles]
+        return pd.DataFrame(rows)
+
+    @staticmethod
+    def pressure_angles() -> np.ndarray:
+        """Crank angles of :attr:`CycleRecord.pressure` [rad from firing TDC], IVC → EVO."""
+        return crank_window.PSI_GRID.copy()
 
 
 class CycleResolvedEngine:
@@ -128,10 +135,16 @@ class CycleResolvedEngine:
         Kinetic NO and CO per cycle.
     burned_gas
         ``"frozen"`` or ``"equilibrium"`` burned-gas properties.
-    rtol
-        Relative tolerance of the closed cycles (scaled states).
+    rtol, atol
+        Tolerances of the closed cycles (scaled states; atol default ``rtol/100``).
     jit
         Compile to C (cached on disk).
+    single_zone, kinetics_method
+        Integrators of the compression/expansion (``"rk4"`` or ``"cvodes"``) and of the
+        NO/CO pass (``"sdirk"`` or ``"cvodes"``): the defaults are fast; CVODES everywhere
+        at a tight tolerance is the reference of the benchmark.
+    points
+        Output samples of the closed-cycle phases (see :class:`ClosedCycleModel`).
     """
 
     def __init__(
@@ -143,6 +156,8 @@ class CycleResolvedEngine:
         rtol: float = 3e-4,
         atol: float | None = None,
         jit: bool = True,
+        single_zone: str = "rk4",
+        kinetics_method: str = "sdirk",
         points: tuple[int, int, int] = (36, 120, 45),
     ) -> None:
         from ptctrl.plant.engine.multicycle import MultiCycleEngine
@@ -173,8 +188,8 @@ class CycleResolvedEngine:
             points=points,
             fixed=base,
             kinetics_stride=3,
-            kinetics_method="sdirk",
-            single_zone="rk4",
+            kinetics_method=kinetics_method,
+            single_zone=single_zone,
         )
         self.emissions = emissions
         self.compile_time_s = 0.0
@@ -549,4 +564,5 @@ def _record(
         co_ppm=float(rec.get("co_ppm", math.nan)),
         no_mol=float(rec.get("no_mol", math.nan)),
         co_mol=float(rec.get("co_mol", math.nan)),
+        pressure=rec["table"],
     )
