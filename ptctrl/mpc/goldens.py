@@ -34,8 +34,10 @@ __all__ = [
     "write_golden",
 ]
 
-#: Where the golden files live (the repository's test tree).
-GOLDEN_DIR = Path(__file__).resolve().parents[2] / "tests" / "closed_loop" / "golden"
+#: Where the golden files live: the repository's test tree, found next to the package in
+#: a source checkout (editable install) or under the working directory otherwise.
+_IN_CHECKOUT = Path(__file__).resolve().parents[2] / "tests" / "closed_loop" / "golden"
+GOLDEN_DIR = _IN_CHECKOUT if _IN_CHECKOUT.is_dir() else Path("tests") / "closed_loop" / "golden"
 
 #: Compared KPIs and their tolerances: ``abs`` and ``rel`` (a value passes within either).
 TOLERANCES: dict[str, dict[str, float]] = {

@@ -5,9 +5,20 @@ Regenerate on purpose with ``python -m ptctrl.mpc.goldens --regenerate`` (prints
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
-from ptctrl.mpc.goldens import SCENARIOS, compare, golden_record, load_golden, run_scenario
+from ptctrl.mpc.goldens import SCENARIOS, compare, golden_record, run_scenario
+from ptctrl.mpc.goldens import load_golden as _load_golden
+
+#: The goldens next to this file (the installed package may not sit in the repository).
+GOLDEN = Path(__file__).resolve().parent / "golden"
+
+
+def load_golden(name: str) -> dict:
+    return _load_golden(name, GOLDEN)
+
 
 pytestmark = pytest.mark.integration
 
