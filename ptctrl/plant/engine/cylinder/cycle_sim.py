@@ -412,6 +412,18 @@ class CycleResolvedEngine:
         w0 = float(w0 if w0 is not None else (load.w_ref if load else 3000 * math.pi / 30))
         if not w0 > 0:
             raise ParameterError(f"initial speed must be > 0 rad/s, got {w0}")
+        if load is not None:
+            # the crank step is explicit: the dyno's fastest loop (derivative path through its
+            # filter) must stay inside RK4's stability region at this speed
+            J = self.values["J"] + load.J
+            rate = load.k * load.kp * max(load.td / load.filter_time, 1.0) / J
+            h = math.pi / crank_window.N_STEPS / w0
+            if rate * h > 2.5:
+                raise ParameterError(
+                    f"dynamometer PID too stiff for the fast path at {w0 * 30 / math.pi:.0f} rpm "
+                    f"(rate {rate:.3g} 1/s × step {h:.2g} s > 2.5): lower t_D or K_P, or "
+                    "lengthen the derivative filter"
+                )
         wall0 = time.perf_counter()
         y = np.array([0.0, w0, p_m0, T_m0, x_egr0, p_exh0, 0.0, 0.0])
         start = self._closed_cycle(y, sig["spark"](0.0), sig["phi"](0.0))

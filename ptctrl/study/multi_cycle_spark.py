@@ -1,0 +1,101 @@
+"""Study ``multi-cycle-spark``: consecutive cycles with different spark advance.
+
+Reproduces thesis Fig. 4.26: the four-cylinder engine at 3000 rpm WOT on the dynamometer
+(fast multi-cycle path, :class:`~ptctrl.plant.engine.cylinder.cycle_sim.CycleResolvedEngine`)
+with a spark advance that changes every engine cycle (latched by each cylinder at its
+cycle start), so consecutive cycles of a cylinder burn with different spark. The pressure
+of cylinder 1 from IVC to EVO of each cycle is drawn on one crank-angle axis.
+
+Outputs: ``fig4_26_consecutive_cycles.png``, ``cycles.csv`` (every cylinder cycle: spark,
+IMEP, peak pressure and its angle, exhaust temperature) and ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine, DynoLoad
+from ptctrl.study.base import Study, StudyContext, StudyOutput
+
+__all__ = ["SPARK_SEQUENCE_DEG", "STUDY", "run"]
+
+#: Spark advance of consecutive engine cycles [deg BTDC].
+SPARK_SEQUENCE_DEG = (10.0, 40.0, 25.0, 0.0, 50.0, 25.0)
+_W = 3000 * math.pi / 30
+
+
+def run(context: StudyContext) -> StudyOutput:
+    """Run the spark sequence and write the figure and table."""
+    import matplotlib.pyplot as plt
+
+    n = 4 if context.quick else len(SPARK_SEQUENCE_DEG)
+    cycle = 4 * math.pi / _W
+    seq = SPARK_SEQUENCE_DEG[:n]
+
+    def spark(t: float) -> float:
+        # engine cycle k: cylinder 1 starts it at k·cycle, cylinders 2, 4, 3 a quarter, half
+        # and three quarters of a cycle later; switching 1/8 cycle early gives all four seq[k]
+        return math.radians(seq[min(int(t / cycle + 0.125), n - 1)])
+
+    engine = CycleResolvedEngine(context.params)
+    res = engine.simulate(n * cycle - 1e-9, load=DynoLoad(w_ref=_W), spark_advance=spark)
+    psi = np.degrees(res.pressure_angles())
+    fig, ax = plt.subplots(figsize=(9, 4))
+    rows = []
+    for c in res.cycles:
+        rows.append(
+            {
+                "cylinder": c.cylinder,
+                "t_start_s": c.t_start,
+                "spark_deg_btdc": math.degrees(c.spark_advance),
+                "imep_gross_bar": c.imep_gross / 1e5,
+                "p_max_bar": c.p_max / 1e5,
+                "theta_p_max_deg_atdc": math.degrees(c.theta_p_max),
+                "T_exhaust_K": c.T_exhaust,
+            }
+        )
+        if c.cylinder == 1:
+            k = round(c.t_start / cycle)
+            ax.plot(
+                720 * k + 360 + psi,
+                c.pressure / 1e5,
+                lw=1.4,
+                label=f"cycle {k + 1}: spark {math.degrees(c.spark_advance):.0f}° BTDC",
+            )
+    ax.set_xlabel("crank angle of cylinder 1 [deg], 0 = intake TDC of the first cycle")
+    ax.set_ylabel("pressure [bar]")
+    ax.set_title("Consecutive cycles with different spark advance (Fig. 4.26)")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    files = [context.save_figure(fig, "fig4_26_consecutive_cycles.png")]
+    import pandas as pd
+
+    table = pd.DataFrame(rows)
+    csv = context.path("cycles.csv")
+    table.to_csv(csv, index=False)
+    files.append(csv)
+    cyl1 = table[table.cylinder == 1]
+    context.progress(
+        "cylinder 1 peak pressures "
+        + ", ".join(
+            f"{s:.0f}°: {p:.1f} bar"
+            for s, p in zip(cyl1.spark_deg_btdc, cyl1.p_max_bar, strict=True)
+        )
+    )
+    summary = {
+        "reproduces": STUDY.reproduces,
+        "spark_sequence_deg": list(seq),
+        "cylinder_1": cyl1.to_dict("records"),
+    }
+    files.append(context.save_json(summary, "summary.json"))
+    return StudyOutput(files=tuple(files), summary=summary)
+
+
+STUDY = Study(
+    name="multi-cycle-spark",
+    title="Consecutive engine cycles with different spark advance in one run",
+    reproduces="thesis Fig. 4.26",
+    run=run,
+)

@@ -1,0 +1,37 @@
+"""The four-cylinder crank-angle engine on a PMDC dynamometer at 3000 rpm WOT (thesis Figs.
+4.27-4.30).
+
+Usage::
+
+    python studies/engine_dyno.py --out out/engine-dyno [--quick]
+
+A thin wrapper around the study ``engine-dyno`` (:mod:`ptctrl.study.engine_dyno`, also run by
+``ptctrl study run engine-dyno`` once it is in the catalogue); see the module for what it
+writes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ptctrl.study.base import StudyContext
+from ptctrl.study.engine_dyno import STUDY
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``--out`` and ``--quick`` and run the study; returns the exit code."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--out", type=Path, default=Path("out/engine-dyno"), help="output folder (created)"
+    )
+    parser.add_argument("--quick", action="store_true", help="shorter run (0.3 s instead of 1 s)")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    output = STUDY.run(StudyContext(out=args.out, quick=args.quick))
+    print(f"wrote {len(output.files)} files to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
