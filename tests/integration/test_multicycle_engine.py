@@ -145,3 +145,33 @@ def test_engine_dyno_study_script(tmp_path):
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert abs(summary["mean_speed_error_rpm"]) < 1.0
+
+
+@pytest.mark.slow
+def test_component_no_co_states_agree_with_the_closed_cycle_pass():
+    pytest.importorskip("ptctrl.plant.engine.emissions.kinetics")
+    b = PlantBuilder()
+    eng = b.add(MultiCycleEngine("engine", idle_control=False, emissions=True, w_start=W))
+    drive = b.add(SpeedSource("drive", w_start=W))
+    b.connect(drive.flange, eng.flange)
+    inputs = {
+        "drive.w_ref": W,
+        "engine.throttle": 1.0,
+        "engine.spark_advance": math.radians(30),
+        "engine.phi": 1.0,
+        "engine.egr_area": 0.0,
+    }
+    res = simulate(
+        b.build(), {}, inputs, 0.09, dt=5e-4, options=SolverOptions(rtol=1e-6, atol=1e-8)
+    )
+    # cylinder 3's first full cycle starts at θ = 3π (t = 0.03 s): NO moles at its EVO
+    cycle = np.round((res["engine.cyl3_theta0"] + math.pi) / (4 * math.pi))
+    psi = res["engine.theta"] - res["engine.cyl3_theta0"] - 2 * math.pi
+    at_evo = (cycle == 1) & (psi >= math.pi)
+    n_no = res["engine.cyl3_n_no"][at_evo][0]
+    i0 = int(np.argmax(cycle == 1))
+    m = res["engine.cyl3_m_gas"][i0] * (1 + 1 / thermo.AFR_STOICH)
+    cond = CycleConditions(trapped_mass=m, T_ivc=res["engine.cyl3_T_ivc"][i0])
+    cc = ClosedCycleModel(burned_gas="frozen", emissions=True).solve(CylinderGeometry(), cond)
+    n_b = m * float(thermo.GasMixture(1.0).R_b) / thermo.R_UNIVERSAL
+    assert 1e6 * n_no / n_b == pytest.approx(cc.summary["no_ppm"], rel=0.02)
