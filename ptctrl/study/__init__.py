@@ -20,10 +20,15 @@ def _catalogue() -> tuple[Study, ...]:
     from ptctrl.study import (
         driveline_modes,
         engine_braking,
+        engine_dyno,
+        engine_maps,
+        engine_sensitivity,
         lockup,
+        multi_cycle_spark,
         powertrain_launch,
         tc_dyno,
         tc_sensitivity,
+        wiebe_identification,
     )
 
     return (
@@ -33,6 +38,11 @@ def _catalogue() -> tuple[Study, ...]:
         engine_braking.STUDY,
         powertrain_launch.STUDY,
         driveline_modes.STUDY,
+        engine_dyno.STUDY,
+        engine_maps.STUDY,
+        wiebe_identification.STUDY,
+        engine_sensitivity.STUDY,
+        multi_cycle_spark.STUDY,
     )
 
 
