@@ -23,7 +23,7 @@ ENGINES = ("mvem", "multicycle")
 
 _PARAMETER_FILES = {
     "mvem": ("sedan_engine_mvem", "honda_crv_converter", "sedan_driveline"),
-    "multicycle": ("honda_crv_converter", "sedan_driveline"),
+    "multicycle": ("sedan_engine_multicycle", "honda_crv_converter", "sedan_driveline"),
 }
 
 
