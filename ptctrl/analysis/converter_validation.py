@@ -384,7 +384,9 @@ def sine_sweep(
 
     Parameters
     ----------
-    plant, model, input, amplitude, outputs, samples_per_period, settle_periods, fit_periods, options
+    plant, model, input, amplitude, outputs, samples_per_period, settle_periods, fit_periods
+        As :func:`sine_sweep_point`.
+    options
         As :func:`sine_sweep_point`.
     frequencies_hz
         Excitation frequencies [Hz].
