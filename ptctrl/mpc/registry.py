@@ -82,6 +82,8 @@ def _mvem() -> Plant:
 CONTROLLERS: dict[str, Callable[[ControllerContext], Controller] | str] = {
     "baseline": _baseline,
     "throttle-mpc": "ptctrl.mpc.throttle_mpc:from_context",
+    "shift-mpc": "ptctrl.mpc.shift_mpc:from_context",
+    "dp": "ptctrl.mpc.dp:from_context",
 }
 
 #: Plant name -> :class:`PlantSpec` (the multi-cycle plant of issue 7 goes here).

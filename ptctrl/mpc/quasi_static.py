@@ -1,0 +1,560 @@
+"""Quasi-static (backward-facing) powertrain model for gear-sequence optimisation.
+
+Derived from the same components and parameters as :func:`ptctrl.powertrain.build_powertrain`;
+only the dynamics are dropped. Given the vehicle speed ``v`` and acceleration ``a`` of a
+drive cycle, the model walks backwards from the road to the crank:
+
+1. **Road load** (:class:`~ptctrl.plant.driveline.Vehicle`): ``F = m a + c_r m g cos α
+   tanh(v/v_r) + ½ c_d ρ A v² + m g sin α``; the wheel torque adds the wheel inertia,
+   ``T_w = F r + J_w a / r`` (the tire's slip, < 0.2 % in traction, is neglected).
+2. **Final drive and gearbox** (Table 3.3): ``T_in = T_out / (i η)`` while power flows
+   forward and ``T_in = η T_out / i`` in overrun, as in the plant's
+   :class:`~ptctrl.plant.driveline.AutomaticGearbox` and
+   :class:`~ptctrl.plant.library.IdealGear`; the output shaft and the turbine inertia
+   add ``J ω̇``.
+3. **Converter**: locked — the engine turns with the turbine; open — the steady
+   characteristic of the plant's own converter
+   (:func:`ptctrl.analysis.converter_characteristic`: pump and turbine torque per pump
+   speed squared, ``c_p(SR)``, ``c_t(SR)``, drive and overrun branches, bridged linearly
+   through 0 at ``SR = 1`` across the band where no unique steady state exists) gives the
+   pump speed that transmits the turbine torque (vectorised bisection; ``τ_t`` is monotonic
+   in the pump speed). The engine-side inertia (crank and pump) is accelerated with the
+   turbine's angular acceleration, exact when locked and an approximation when open.
+4. **Engine** (:class:`EngineMap`): the mean-value engine's steady state is tabulated once
+   over speed × throttle by :class:`~ptctrl.linearize.TrimProblem` (batched over speeds,
+   continued along the throttle, spark at MBT by fixed-point iteration, Φ and EGR from the
+   baseline's :class:`~ptctrl.controllers.EngineCalibration`, idle bypass closed) and
+   resampled onto speed × normalised torque; fuel rate and throttle are interpolated
+   bilinearly. Below the closed-throttle torque the engine runs at closed throttle and
+   the brake takes the rest; an engine that the load would pull below idle is held at
+   idle by the idle controller (its bypass air is the same air as a slightly open
+   throttle, so the map's fuel at idle speed and that torque is exact in steady state).
+
+An operating point is **infeasible** where the engine speed leaves ``[idle, limiter]``
+(locked converter: below ``lockup_min_speed``), or the torque exceeds the full-load torque
+less a reserve. What the reduction leaves out — manifold filling, converter and shaft
+dynamics, the inertia phase of a shift, the driver's tracking error — is measured by
+replaying a gear sequence on the nonlinear plant (:mod:`ptctrl.mpc.dp`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ptctrl.controllers import EngineCalibration
+from ptctrl.errors import OperatingPointError
+
+__all__ = [
+    "N_GEARS",
+    "ConverterMap",
+    "EngineMap",
+    "OperatingPoints",
+    "QuasiStaticPowertrain",
+    "converter_map",
+    "engine_map",
+]
+
+#: Forward gears of the automatic gearbox.
+N_GEARS = 4
+_RPM = math.pi / 30.0
+#: Bracket of the pump-speed bisection [rad/s] (far above any feasible engine speed).
+_W_HIGH = 1500.0
+_BISECTIONS = 34
+
+
+def _value(params: Mapping[str, float], path: str, default: float) -> float:
+    return float(params.get(path, default))
+
+
+# -- engine ---------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class EngineMap:
+    """Steady-state map of the mean-value engine, interpolated on speed × normalised torque.
+
+    Attributes
+    ----------
+    speed
+        (nw,) uniform engine-speed grid [rad/s].
+    throttle_grid
+        (nu,) throttle positions of the tabulation [1].
+    torque
+        (nw, nu) brake torque [N·m] at each speed and throttle.
+    fuel
+        (nw, nu) fuel rate [kg/s].
+    s_grid
+        (ns,) uniform normalised-torque grid ``s = (T − T_min)/(T_max − T_min)`` [1].
+    fuel_s, throttle_s
+        (nw, ns) fuel rate [kg/s] and throttle [1] resampled on ``s``.
+    """
+
+    speed: np.ndarray
+    throttle_grid: np.ndarray
+    torque: np.ndarray
+    fuel: np.ndarray
+    s_grid: np.ndarray = field(repr=False)
+    fuel_s: np.ndarray = field(repr=False)
+    throttle_s: np.ndarray = field(repr=False)
+
+    @classmethod
+    def from_table(
+        cls,
+        speed: np.ndarray,
+        throttle: np.ndarray,
+        torque: np.ndarray,
+        fuel: np.ndarray,
+        n_torque: int = 81,
+    ) -> EngineMap:
+        """Build from a speed × throttle table (torque increasing along the throttle)."""
+        speed, throttle = np.asarray(speed, float), np.asarray(throttle, float)
+        torque, fuel = np.asarray(torque, float), np.asarray(fuel, float)
+        s = np.linspace(0.0, 1.0, n_torque)
+        fuel_s = np.empty((speed.size, n_torque))
+        thr_s = np.empty_like(fuel_s)
+        for i in range(speed.size):
+            # a plateau (wide-open throttle at low speed) must stay strictly increasing
+            row = np.maximum.accumulate(torque[i]) + 1e-9 * np.arange(throttle.size)
+            t_query = row[0] + s * (row[-1] - row[0])
+            fuel_s[i] = np.interp(t_query, row, fuel[i])
+            thr_s[i] = np.interp(t_query, row, throttle)
+        return cls(speed, throttle, torque, fuel, s, fuel_s, thr_s)
+
+    @property
+    def torque_min(self) -> np.ndarray:
+        """(nw,) closed-throttle torque [N·m] at the grid speeds."""
+        return self.torque[:, 0]
+
+    @property
+    def torque_max(self) -> np.ndarray:
+        """(nw,) full-load torque [N·m] at the grid speeds."""
+        return np.max(self.torque, axis=1)
+
+    def _speed_index(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dw = self.speed[1] - self.speed[0]
+        x = np.clip((np.asarray(w, float) - self.speed[0]) / dw, 0.0, self.speed.size - 1.0)
+        i = np.minimum(x.astype(int), self.speed.size - 2)
+        return i, x - i
+
+    def torque_limits(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Closed-throttle and full-load torque [N·m] at engine speed ``w`` [rad/s]
+        (speeds outside the grid are clamped to it)."""
+        i, f = self._speed_index(w)
+        lo, hi = self.torque_min, self.torque_max
+        return lo[i] * (1 - f) + lo[i + 1] * f, hi[i] * (1 - f) + hi[i + 1] * f
+
+    def _lookup(self, table: np.ndarray, w: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        i, f = self._speed_index(w)
+        lo, hi = self.torque_limits(w)
+        s = np.clip((np.asarray(torque, float) - lo) / np.maximum(hi - lo, 1e-9), 0.0, 1.0)
+        x = s * (self.s_grid.size - 1)
+        j = np.minimum(x.astype(int), self.s_grid.size - 2)
+        g = x - j
+        return (
+            table[i, j] * (1 - f) * (1 - g)
+            + table[i + 1, j] * f * (1 - g)
+            + table[i, j + 1] * (1 - f) * g
+            + table[i + 1, j + 1] * f * g
+        )
+
+    def fuel_rate(self, w: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        """Steady fuel rate [kg/s] at speed ``w`` [rad/s] and brake torque [N·m] (the
+        torque clamped to the engine's range)."""
+        return self._lookup(self.fuel_s, w, torque)
+
+    def throttle(self, w: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        """Steady throttle [1] that gives ``torque`` [N·m] at speed ``w`` [rad/s]."""
+        return self._lookup(self.throttle_s, w, torque)
+
+
+def _engine_trim(params: Mapping[str, float]):  # type: ignore[no-untyped-def]
+    """Engine on a torque dynamometer, its trim problem (speed and throttle held, load
+    torque free) and the numeric parameter vector."""
+    from ptctrl.linearize import TrimProblem
+    from ptctrl.plant import PlantBuilder
+    from ptctrl.plant.engine import MeanValueEngine
+    from ptctrl.plant.library import TorqueSource
+
+    b = PlantBuilder()
+    engine = b.add(MeanValueEngine("engine", idle_control=False))
+    load = b.add(TorqueSource("load"))
+    b.connect(engine.flange, load.flange)
+    plant = b.build()
+    known = set(plant.parameter_names)
+    values = {k: float(v) for k, v in params.items() if k in known}
+    values["engine.bypass_area"] = 0.0  # above idle the idle controller keeps it closed
+    fix = ["engine.w", "engine.throttle", "engine.spark_advance", "engine.phi", "engine.egr_area"]
+    trim = TrimProblem(plant, fix=fix, free=["load.tau"])
+    return plant, trim, plant.parameter_vector(values)
+
+
+def engine_map(
+    params: Mapping[str, float] | None = None,
+    *,
+    speeds_rpm: np.ndarray | None = None,
+    throttles: np.ndarray | None = None,
+    calibration: EngineCalibration | None = None,
+    tol: float = 1e-5,
+) -> EngineMap:
+    """Tabulate the mean-value engine's steady state (see the module docstring).
+
+    Parameters
+    ----------
+    params
+        Parameter values by path (default :func:`ptctrl.powertrain.default_parameters`).
+    speeds_rpm
+        Uniform speed grid [rpm] (default 600…6300 rpm, 39 points).
+    throttles
+        Increasing throttle grid [1] from 0 to 1 (default quadratic spacing, dense where
+        the torque rises fastest, plus both sides of the full-load enrichment step).
+    calibration
+        Spark offset from MBT, Φ and EGR of the ECU (default the baseline's).
+    tol
+        Largest admissible steady-state residual (Pa/s, K/s and rad/s² scaled).
+
+    Raises
+    ------
+    OperatingPointError
+        A point without a steady state.
+    """
+    from ptctrl.powertrain import default_parameters
+
+    cal = calibration or EngineCalibration()
+    values = dict(default_parameters(overrides=dict(params or {})))
+    rpm = np.linspace(600.0, 6300.0, 39) if speeds_rpm is None else np.asarray(speeds_rpm, float)
+    if throttles is None:
+        step = cal.full_load_throttle
+        throttles = np.unique(np.r_[np.linspace(0.0, 1.0, 57) ** 2, step, step + 1e-3])
+    thr = np.asarray(throttles, float)
+    _, trim, p = _engine_trim(values)
+    dae = trim.dae
+    nw, nu = rpm.size, thr.size
+    w = rpm * _RPM
+    P = np.repeat(p[:, None], nw, axis=1)
+    signals = dae.signals.map(nw)
+    unpack = trim.unpack.map(nw)
+    start = {"engine.p_m": 2.0e4, "engine.T_m": 293.0, "engine.p_exh": 1.02e5}
+    guess = np.repeat(
+        np.array([start.get(n, 0.0) for n in trim.unknown_names])[:, None], nw, axis=1
+    )
+    order = [*trim.x_fix, *trim.u_fix]
+    torque, fuel = np.empty((nw, nu)), np.empty((nw, nu))
+    spark = np.full(nw, 0.5)
+    i_T, i_F, i_S = (
+        dae.signal_names.index(n)
+        for n in ("engine.torque_brake", "engine.fuel_rate", "engine.spark_mbt")
+    )
+    for j, u in enumerate(thr):
+        phi = cal.phi_full_load if u > cal.full_load_throttle else cal.phi
+        for _ in range(4):  # spark at MBT: MBT depends on the manifold pressure
+            held_values = {
+                "engine.w": w,
+                "engine.throttle": np.full(nw, u),
+                "engine.spark_advance": spark,
+                "engine.phi": np.full(nw, phi),
+                "engine.egr_area": np.full(nw, cal.egr_area),
+            }
+            held = np.array([held_values[n] for n in order])
+            sol, res = trim.solve_batch(held, P, guess)
+            x, z, uu = unpack(sol, held)
+            sig = np.array(signals(x, z, uu, P))
+            spark = sig[i_S] + cal.spark_offset
+            guess = sol
+        bad = ~(res < tol)
+        if np.any(bad):
+            raise OperatingPointError(
+                f"engine map: no steady state at throttle {u:.4g}, speeds "
+                f"{np.round(rpm[bad]).tolist()} rpm (residual {np.nanmax(res):.3g})"
+            )
+        torque[:, j], fuel[:, j] = sig[i_T], sig[i_F]
+    return EngineMap.from_table(w, thr, torque, fuel)
+
+
+# -- converter ------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class ConverterMap:
+    """Steady converter torques per pump speed squared, by speed ratio.
+
+    Attributes
+    ----------
+    speed_ratio
+        (n,) increasing ``SR = w_t/w_p`` [1], including ``SR = 1`` (no torque).
+    c_pump
+        (n,) ``τ_p / w_p²``: torque the pump takes from the engine [N·m·s²/rad²]
+        (negative in overrun).
+    c_turbine
+        (n,) ``τ_t / w_p²``: torque the turbine delivers to the gearbox [N·m·s²/rad²].
+    """
+
+    speed_ratio: np.ndarray
+    c_pump: np.ndarray
+    c_turbine: np.ndarray
+
+    def torques(self, w_p: np.ndarray, w_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(τ_p, τ_t)`` [N·m] at pump and turbine speeds [rad/s] (``w_p > 0``)."""
+        w_p = np.maximum(np.asarray(w_p, float), 1e-6)
+        sr = np.clip(np.asarray(w_t, float) / w_p, 0.0, self.speed_ratio[-1])
+        w2 = w_p**2
+        return (
+            np.interp(sr, self.speed_ratio, self.c_pump) * w2,
+            np.interp(sr, self.speed_ratio, self.c_turbine) * w2,
+        )
+
+    @property
+    def min_pump_speed_ratio(self) -> float:
+        """Smallest ``w_p/w_t`` the table covers (deepest overrun)."""
+        return 1.0 / float(self.speed_ratio[-1])
+
+
+def converter_map(params: Mapping[str, float] | None = None, *, w_p: float = 200.0) -> ConverterMap:
+    """Tabulate the converter's steady characteristic (drive and overrun) from the plant.
+
+    Parameters
+    ----------
+    params
+        Parameter values by path (only ``converter.*`` are used).
+    w_p
+        Pump speed of the tabulation [rad/s] (the model's torques scale with ``w_p²``).
+    """
+    from ptctrl.analysis import converter_characteristic
+
+    conv = {k: float(v) for k, v in (params or {}).items() if k.startswith("converter.")}
+    sr = np.concatenate([np.linspace(0.0, 0.97, 98), np.linspace(1.025, 3.5, 100)])
+    ch = converter_characteristic(conv, sr, w_p=w_p)
+    c_p = ch.pump_torque / w_p**2
+    c_t = -ch.turbine_torque / w_p**2
+    keep = ch.speed_ratio < 1.0
+    return ConverterMap(
+        np.r_[ch.speed_ratio[keep], 1.0, ch.speed_ratio[~keep]],
+        np.r_[c_p[keep], 0.0, c_p[~keep]],
+        np.r_[c_t[keep], 0.0, c_t[~keep]],
+    )
+
+
+# -- powertrain -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class OperatingPoints:
+    """Quasi-static operating points (arrays of one broadcast shape).
+
+    Attributes
+    ----------
+    engine_speed, turbine_speed
+        [rad/s].
+    engine_torque
+        Brake torque of the engine [N·m].
+    throttle
+        Steady throttle [1] (at idle: the opening that admits the idle controller's air).
+    fuel_rate
+        [kg/s]; ``inf`` where infeasible.
+    brake_torque
+        Torque the brake must add at the wheel [N·m] (≥ 0 means braking).
+    feasible
+        Engine speed within limits and torque within the full-load curve.
+    """
+
+    engine_speed: np.ndarray
+    turbine_speed: np.ndarray
+    engine_torque: np.ndarray
+    throttle: np.ndarray
+    fuel_rate: np.ndarray
+    brake_torque: np.ndarray
+    feasible: np.ndarray
+
+
+class QuasiStaticPowertrain:
+    """Backward-facing powertrain (module docstring) with the sedan's parameters.
+
+    Parameters
+    ----------
+    params
+        Parameter values by path (defaults merged with these overrides).
+    engine, converter
+        Pre-computed maps (default: tabulated from ``params``).
+    calibration
+        ECU settings used for the engine map.
+    torque_reserve
+        Fraction of the full-load torque kept in reserve for the driver's corrections
+        (points above ``(1 − reserve)·T_max`` are infeasible) [1].
+    lockup_min_speed
+        Least engine speed with the lock-up clutch engaged [rad/s] (default: idle).
+    """
+
+    def __init__(
+        self,
+        params: Mapping[str, float] | None = None,
+        *,
+        engine: EngineMap | None = None,
+        converter: ConverterMap | None = None,
+        calibration: EngineCalibration | None = None,
+        torque_reserve: float = 0.05,
+        lockup_min_speed: float | None = None,
+    ) -> None:
+        from ptctrl.mpc.control_model import gear_parameters
+        from ptctrl.powertrain import default_parameters
+
+        p = dict(default_parameters(overrides=dict(params or {})))
+        self.params = p
+        self.engine = engine or engine_map(p, calibration=calibration)
+        self.converter = converter or converter_map(p)
+        gears = [gear_parameters(p, g) for g in range(1, N_GEARS + 1)]
+        self.gear_ratio = np.array([r for r, _ in gears])
+        self.gear_efficiency = np.array([e for _, e in gears])
+        self.final_ratio = _value(p, "final_drive.ratio", 3.64)
+        self.final_eff = (
+            _value(p, "final_drive.efficiency_forward", 0.97),
+            _value(p, "final_drive.efficiency_reverse", 0.97),
+        )
+        self.r = _value(p, "tire.r", 0.3)
+        self.mass = _value(p, "vehicle.m", 1417.0)
+        self.g = _value(p, "vehicle.g", 9.81)
+        self.c_r = _value(p, "vehicle.c_r", 0.012)
+        self.v_r = _value(p, "vehicle.v_r", 0.05)
+        self.drag = 0.5 * (
+            _value(p, "vehicle.c_d", 0.35)
+            * _value(p, "vehicle.A_front", 2.58)
+            * _value(p, "vehicle.rho_air", 1.2)
+        )
+        self.J_wheel = _value(p, "wheel.J", 1.5)
+        self.J_output = _value(p, "output_shaft.J", 0.05)
+        self.J_turbine = _value(p, "converter.I_t", 0.026)
+        self.J_engine = _value(p, "engine.J", 0.42) + _value(p, "converter.I_p", 0.092)
+        self.w_idle = _value(p, "engine.w_idle", 750 * _RPM)
+        self.w_max = _value(p, "engine.w_limit", 6400 * _RPM) - 3 * _value(
+            p, "engine.dw_limit", 100 * _RPM
+        )
+        self.torque_reserve = float(torque_reserve)
+        self.lockup_min_speed = self.w_idle if lockup_min_speed is None else lockup_min_speed
+
+    # ---------------------------------------------------------------------------------
+    def turbine_speed(self, v: np.ndarray, gear: np.ndarray) -> np.ndarray:
+        """Turbine (gearbox input) speed [rad/s] at vehicle speed ``v`` [m/s] in ``gear``."""
+        return (
+            np.asarray(v, float) / self.r * self.final_ratio * self.gear_ratio[np.asarray(gear) - 1]
+        )
+
+    def wheel_torque(
+        self, v: np.ndarray, a: np.ndarray, grade: float | np.ndarray = 0.0
+    ) -> np.ndarray:
+        """Torque the drive shaft must deliver to the wheel [N·m]."""
+        v, a = np.asarray(v, float), np.asarray(a, float)
+        grade = np.asarray(grade, float)
+        force = (
+            self.mass * a
+            + self.c_r * self.mass * self.g * np.cos(grade) * np.tanh(v / self.v_r)
+            + self.drag * v * np.abs(v)
+            + self.mass * self.g * np.sin(grade)
+        )
+        return force * self.r + self.J_wheel * a / self.r
+
+    @staticmethod
+    def _through(t_out: np.ndarray, ratio: np.ndarray | float, eff: tuple) -> np.ndarray:  # type: ignore[type-arg]
+        """Input torque of a gear stage for output torque ``t_out``, the efficiency acting
+        in the direction of power flow."""
+        fwd, rev = eff
+        return np.where(t_out >= 0.0, t_out / (ratio * fwd), t_out * rev / ratio)
+
+    def operating_points(
+        self,
+        v: np.ndarray,
+        a: np.ndarray,
+        gear: np.ndarray,
+        locked: np.ndarray,
+        grade: float | np.ndarray = 0.0,
+    ) -> OperatingPoints:
+        """Quasi-static operating points (all arguments broadcast together).
+
+        Parameters
+        ----------
+        v, a
+            Vehicle speed [m/s] and acceleration [m/s²].
+        gear
+            Gear 1…4.
+        locked
+            Lock-up clutch engaged (bool).
+        grade
+            Road grade [rad].
+        """
+        v, a, gear, locked = np.broadcast_arrays(
+            np.asarray(v, float),
+            np.asarray(a, float),
+            np.asarray(gear, int),
+            np.asarray(locked, bool),
+        )
+        ratio = self.gear_ratio[gear - 1]
+        eta = self.gear_efficiency[gear - 1]
+        t_w = self.wheel_torque(v, a, grade)
+        dw_out = a / self.r * self.final_ratio  # gearbox output acceleration [rad/s²]
+        t_fd = self._through(t_w, self.final_ratio, self.final_eff) + self.J_output * dw_out
+        t_gb = np.where(t_fd >= 0.0, t_fd / (ratio * eta), t_fd * eta / ratio)
+        w_t = self.turbine_speed(v, gear)
+        dw_t = dw_out * ratio
+        tau_t = t_gb + self.J_turbine * dw_t  # torque the turbine must deliver
+        inertia = self.J_engine * dw_t
+        eng = self.engine
+        # locked: engine on the turbine
+        w_lock = w_t
+        # open: pump speed for the turbine torque, and the closed-throttle (or idle) speed
+        w_req, w_closed = self._open_speeds(w_t, tau_t, inertia)
+        w_open = np.maximum(w_req, w_closed)
+        w_e = np.where(locked, w_lock, w_open)
+        tau_p_open, tau_t_open = self.converter.torques(w_open, w_t)
+        t_e = np.where(locked, tau_t, tau_p_open) + inertia
+        t_min, t_max = eng.torque_limits(w_e)
+        t_fuel = np.maximum(t_e, t_min)
+        surplus = np.where(locked, t_fuel - t_e, np.maximum(tau_t_open - tau_t, 0.0))
+        # surplus torque at the turbine → brake torque at the wheel
+        brake = np.where(
+            locked | (w_open > w_req),
+            surplus * ratio * self.final_ratio,
+            0.0,
+        )
+        w_min = np.where(locked, self.lockup_min_speed, self.w_idle * 0.999)
+        feasible = (w_e >= w_min) & (w_e <= self.w_max) & (t_e <= (1 - self.torque_reserve) * t_max)
+        fuel = np.where(feasible, eng.fuel_rate(w_e, t_fuel), np.inf)
+        return OperatingPoints(
+            engine_speed=w_e,
+            turbine_speed=w_t,
+            engine_torque=t_fuel,
+            throttle=eng.throttle(w_e, t_fuel),
+            fuel_rate=fuel,
+            brake_torque=brake,
+            feasible=feasible,
+        )
+
+    def _open_speeds(
+        self, w_t: np.ndarray, tau_t: np.ndarray, inertia: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Pump speed transmitting ``tau_t``, and the speed where the closed-throttle
+        engine balances the pump (at least idle), by joint bisection [rad/s]."""
+        conv, eng = self.converter, self.engine
+        lo0 = w_t * conv.min_pump_speed_ratio
+        lo_a, hi_a = lo0.copy(), np.full_like(w_t, _W_HIGH)
+        lo_b, hi_b = lo0.copy(), np.full_like(w_t, _W_HIGH)
+        for _ in range(_BISECTIONS):
+            mid_a, mid_b = 0.5 * (lo_a + hi_a), 0.5 * (lo_b + hi_b)
+            _, t_a = conv.torques(mid_a, w_t)
+            p_b, _ = conv.torques(mid_b, w_t)
+            up_a = t_a < tau_t
+            lo_a, hi_a = np.where(up_a, mid_a, lo_a), np.where(up_a, hi_a, mid_a)
+            up_b = p_b + inertia < eng.torque_limits(mid_b)[0]
+            lo_b, hi_b = np.where(up_b, mid_b, lo_b), np.where(up_b, hi_b, mid_b)
+        return 0.5 * (lo_a + hi_a), np.maximum(0.5 * (lo_b + hi_b), self.w_idle)
+
+    # ---------------------------------------------------------------------------------
+    def stage_table(
+        self, speeds: np.ndarray, dt: float = 1.0, grade: float | np.ndarray = 0.0
+    ) -> OperatingPoints:
+        """Operating points of every step of a speed trace, for every gear and lock-up.
+
+        Step ``k`` runs from ``speeds[k]`` to ``speeds[k+1]`` (``dt`` apart), evaluated at
+        its mid speed and constant acceleration. Arrays have shape ``(n − 1, 4, 2)``:
+        step, gear − 1, lock-up (0 open, 1 engaged).
+        """
+        v = np.asarray(speeds, float)
+        v_mid = 0.5 * (v[1:] + v[:-1])[:, None, None]
+        acc = (np.diff(v) / dt)[:, None, None]
+        gear = np.arange(1, N_GEARS + 1)[None, :, None]
+        locked = np.array([False, True])[None, None, :]
+        return self.operating_points(v_mid, acc, gear, locked, grade)

@@ -1,0 +1,572 @@
+"""Shift MPC: gear (1–4), lock-up and throttle chosen jointly over a preview of the cycle.
+
+The integer decision is solved **exactly** over the admissible sequences — every gear and
+lock-up sequence over the preview with at most ``max_shifts`` gear changes (default one) —
+by one of two methods:
+
+``"quasi-static"`` (default)
+    The quasi-static model (:class:`~ptctrl.mpc.quasi_static.QuasiStaticPowertrain`, the
+    same as the offline DP's) evaluates all 8 states over ``horizon_s`` seconds of preview
+    in 1 s stages (the first from the measured speed), and a recursion over (state,
+    shifts used) — equivalent to enumerating the admissible sequences, but linear in the
+    horizon — returns the cheapest: fuel, the DP's shift, lock-up and jerk-proxy
+    penalties, engine speed within idle … limiter and torque within the full-load curve
+    as constraints. The throttle and brake then come from one warm-started real-time
+    iteration of the throttle-MPC problem (:mod:`ptctrl.mpc.transcription`,
+    :mod:`ptctrl.mpc.solvers`) with the planned gears as its stage parameters, or from
+    the baseline driver (``throttle="driver"``).
+``"nlp"``
+    The throttle-MPC problem itself is solved (one RTI step, warm-started from the
+    shifted previous solution) for each gear sequence of its 2 s horizon with at most one
+    shift (stay, or ±1 gear now or at mid-horizon, kinematically admissible ones only);
+    the candidate with the least NLP cost plus shift penalty wins. The lock-up follows the
+    quasi-static plan.
+
+``ptctrl study run mpc-cycles`` measures both (solve time, fuel, tracking). Failures never
+crash the run: a failed solve applies the previous plan shifted by one sample, then the
+baseline driver's pedals; a gear plan without a feasible sequence falls back to the
+Table 3.3 schedule; each is counted in ``Action.info["fallbacks"]``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ptctrl.controllers import Driver, DriverGains, EngineCalibration, ShiftSchedule
+from ptctrl.cycles import DriveCycle
+from ptctrl.errors import PtctrlError
+from ptctrl.mpc.control_model import ControlModel, build_control_model, gear_parameters
+from ptctrl.mpc.dp import (
+    N_STATES,
+    DpResult,
+    DpSettings,
+    LockupCommand,
+    bellman,
+    road_load,
+    state_index,
+    transition_costs,
+)
+from ptctrl.mpc.estimation import FullStateFeedback
+from ptctrl.mpc.problem import MpcProblem
+from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain
+from ptctrl.mpc.solvers import MpcSolver, SolveResult, make_solver
+from ptctrl.mpc.transcription import Transcription, transcribe
+from ptctrl.sim.closed_loop import Action
+
+__all__ = [
+    "WEIGHTS",
+    "GearPlan",
+    "ShiftMpc",
+    "ShiftMpcSettings",
+    "dp_replay_from_context",
+    "from_context",
+    "plan_gears",
+]
+
+#: Below this reference speed [m/s] (now and a second ahead) the car is held by the driver.
+HOLD_SPEED = 0.01
+
+#: Throttle-MPC weights of the shift MPC (the rest as :class:`~ptctrl.mpc.problem.Weights`).
+#: Fuel counts more and speed error less than in the throttle MPC (tracking is held by the
+#: soft ±1 m/s band; the RMS error stays well below 1 km/h); a dearer brake pedal and pedal
+#: rate keep the real-time iteration from braking against the throttle, which with the
+#: throttle MPC's own weights overlapped the pedals 4–6 % of the time.
+WEIGHTS: dict[str, float] = {
+    "fuel": 5.0,
+    "speed": 1.5,
+    "terminal_speed": 1.5,
+    "brake": 8.0,
+    "throttle_rate": 1.0,
+    "jerk": 0.05,
+}
+
+
+@dataclass(frozen=True)
+class ShiftMpcSettings:
+    """Settings of the shift MPC.
+
+    Attributes
+    ----------
+    horizon_s
+        Preview of the quasi-static gear plan [s] (in ``costs.dt`` stages).
+    max_shifts
+        Most gear changes in one planned sequence.
+    gear_method
+        ``"quasi-static"`` or ``"nlp"`` (module docstring).
+    throttle
+        ``"mpc"`` (throttle-MPC problem with the planned gears) or ``"driver"``.
+    costs
+        Penalties and rules shared with the offline DP (:class:`~ptctrl.mpc.dp.DpSettings`).
+    min_dwell_s
+        Least time between two shifts [s].
+    shift_settle_s
+        Least time between a shift and a lock-up engagement [s].
+    nlp_shift_stages
+        Stages of the throttle-MPC horizon at which the ``"nlp"`` method tries a shift.
+    """
+
+    horizon_s: float = 30.0
+    max_shifts: int = 1
+    gear_method: str = "quasi-static"
+    throttle: str = "mpc"
+    costs: DpSettings = field(default_factory=DpSettings)
+    min_dwell_s: float = 1.0
+    shift_settle_s: float = 0.8
+    nlp_shift_stages: tuple[int, ...] = (0, 10)
+
+
+@dataclass(frozen=True)
+class GearPlan:
+    """An optimal admissible sequence over the preview.
+
+    Attributes
+    ----------
+    gear, lockup
+        ``(H,)`` gear and lock-up of each stage (stage 0 starts now).
+    cost
+        Its cost (fuel + penalties) [g].
+    """
+
+    gear: np.ndarray
+    lockup: np.ndarray
+    cost: float
+
+
+def _augmented_transitions(trans: np.ndarray, max_shifts: int) -> np.ndarray:
+    """``(K, S·(m+1), S·(m+1))`` transitions over (state, shifts used): a gear change
+    moves to the next shift count, sequences beyond ``max_shifts`` are infeasible."""
+    K = trans.shape[0]
+    m = max_shifts + 1
+    s = np.arange(N_STATES)
+    shift = (s[:, None] // 2) != (s[None, :] // 2)
+    out = np.full((K, m * N_STATES, m * N_STATES), np.inf)
+    for n in range(m):
+        rows = slice(n * N_STATES, (n + 1) * N_STATES)
+        same = np.where(shift, np.inf, trans)
+        out[:, rows, rows] = same
+        if n + 1 < m:
+            cols = slice((n + 1) * N_STATES, (n + 2) * N_STATES)
+            out[:, rows, cols] = np.where(shift, trans, np.inf)
+    return out
+
+
+def plan_gears(
+    model: QuasiStaticPowertrain,
+    speeds: np.ndarray,
+    gear: int,
+    locked: bool,
+    costs: DpSettings,
+    *,
+    max_shifts: int = 1,
+    shift_now: bool = True,
+    grade: float = 0.0,
+) -> GearPlan:
+    """Cheapest admissible gear and lock-up sequence over a preview (exact).
+
+    Parameters
+    ----------
+    model
+        Quasi-static model.
+    speeds
+        ``(H + 1,)`` speeds [m/s] at the stage boundaries, ``costs.dt`` apart (the first
+        the measured one).
+    gear, locked
+        Current gear and lock-up state.
+    costs
+        Penalties and rules (:class:`~ptctrl.mpc.dp.DpSettings`).
+    max_shifts
+        Most gear changes in the sequence.
+    shift_now
+        Whether stage 0 may change gear (not during the dwell after a shift).
+    grade
+        Road grade [rad].
+
+    Raises
+    ------
+    PtctrlError
+        No feasible admissible sequence.
+    """
+    v = np.asarray(speeds, float)
+    op = model.stage_table(v, costs.dt, grade)
+    H = v.size - 1
+    stage = (op.fuel_rate * costs.dt * 1e3).reshape(H, N_STATES)
+    w_t = model.turbine_speed(v[:-1, None], np.arange(1, N_GEARS + 1)[None, :])
+    trans = transition_costs(costs, w_t)
+    if not shift_now:
+        s = np.arange(N_STATES)
+        trans[0] = np.where((s[:, None] // 2) != (s[None, :] // 2), np.inf, trans[0])
+    aug = _augmented_transitions(trans, max_shifts)
+    stage_aug = np.tile(stage, (1, max_shifts + 1))
+    path, cost, _ = bellman(stage_aug, aug, int(state_index(gear, locked)))
+    states = path % N_STATES
+    return GearPlan(states // 2 + 1, (states % 2).astype(bool), cost)
+
+
+@dataclass
+class _Variant:
+    model: ControlModel
+    tr: Transcription
+    solver: MpcSolver
+    estimator: FullStateFeedback
+
+
+class ShiftMpc:
+    """Controller (:class:`~ptctrl.sim.Controller` protocol) running the shift MPC.
+
+    Parameters
+    ----------
+    cycle
+        Reference trace (previewed).
+    settings
+        :class:`ShiftMpcSettings`.
+    problem
+        Throttle-MPC problem (horizon, weights, solver); ``sample_time`` must equal the
+        closed-loop period (default: :data:`WEIGHTS` on the throttle MPC's defaults).
+    params
+        Plant parameter values by path (models take the same values).
+    grade
+        Road grade [rad] (constant), previewed.
+    model
+        Quasi-static model (default built from ``params``; reuse across runs).
+    calibration, driver_gains, lockup
+        ECU, the fallback driver's gains, the lock-up command.
+    replay
+        A DP optimum whose gears and lock-up are replayed instead of planned (the throttle
+        MPC then runs on the optimal gears: a like-for-like reference for the planner).
+    """
+
+    def __init__(
+        self,
+        cycle: DriveCycle,
+        settings: ShiftMpcSettings | None = None,
+        problem: MpcProblem | None = None,
+        *,
+        params: Mapping[str, float] | None = None,
+        grade: float = 0.0,
+        model: QuasiStaticPowertrain | None = None,
+        calibration: EngineCalibration | None = None,
+        driver_gains: DriverGains | None = None,
+        lockup: LockupCommand | None = None,
+        replay: DpResult | None = None,
+    ) -> None:
+        from ptctrl.powertrain import default_parameters
+
+        self.cycle = cycle
+        self.settings = settings or ShiftMpcSettings()
+        if self.settings.gear_method not in ("quasi-static", "nlp"):
+            raise PtctrlError(f"shift MPC: unknown gear_method '{self.settings.gear_method}'")
+        if self.settings.throttle not in ("mpc", "driver"):
+            raise PtctrlError(f"shift MPC: unknown throttle source '{self.settings.throttle}'")
+        self.problem = problem or MpcProblem().with_weights(**WEIGHTS)
+        self._params = dict(default_parameters(overrides=dict(params or {})))
+        self.grade = float(grade)
+        self.qs = model or QuasiStaticPowertrain(
+            self._params, torque_reserve=self.settings.costs.torque_reserve
+        )
+        self.calibration = calibration or EngineCalibration()
+        mass, road = road_load(self._params)
+        self.driver = Driver(cycle, mass, road, driver_gains or DriverGains())
+        self.schedule = ShiftSchedule()
+        self.lockup = lockup or LockupCommand()
+        self.replay = replay
+        self._gears = [gear_parameters(self._params, g) for g in range(1, N_GEARS + 1)]
+        self._variants: dict[str, _Variant] = {}
+        if self.settings.throttle == "mpc" or self.settings.gear_method == "nlp":
+            self._variant("open")  # compile now, not in the loop
+            self._variant("locked")
+        self.reset(0.0)
+
+    # -- Controller protocol ----------------------------------------------------------
+    @property
+    def measurements(self) -> tuple[str, ...]:
+        names = {"vehicle.v", "engine.T_m", *EngineCalibration.measurements}
+        names.update(LockupCommand.measurements)
+        for v in self._variants.values():
+            names.update(v.estimator.measurements)
+        return tuple(sorted(names))
+
+    def reset(self, t0: float) -> None:
+        self.driver.reset()
+        self.schedule.reset(1)
+        self.lockup.reset()
+        self.gear, self._shift_t = 1, -1e9
+        self._plan: tuple[str, np.ndarray, np.ndarray | None, float] | None = None
+        self._u_prev = np.zeros(2)
+        self._v_prev: float | None = None
+        self.fallbacks = {"plan": 0, "driver": 0, "gear": 0}
+        self.gear_plan: GearPlan | None = None
+
+    def step(self, t: float, y: Mapping[str, float]) -> Action:
+        t0 = time.perf_counter()
+        v = float(y["vehicle.v"])
+        info: dict[str, Any] = {}
+        driver_pedals = self.driver.pedals(t, v)
+        self.schedule.update(t, v)  # kept current for the gear fallback
+        target, engage = self._plan_gears(t, v, info)
+        holding = (
+            float(self.cycle.speed_at(t)) < HOLD_SPEED
+            and float(self.cycle.speed_at(t + 1.0)) < HOLD_SPEED
+            and v < 0.5
+        )
+        if self.settings.gear_method == "nlp" and not holding:
+            target = self._nlp_gear(t, y, info)
+        modes: dict[str, str] = {}
+        if target != self.gear or t - self._shift_t < self.settings.shift_settle_s:
+            engage = False
+        capacity = self.lockup.command(t, engage, y, modes)
+        if target != self.gear and not self.lockup.engaged:
+            modes["gearbox.gear"] = str(target)
+            modes["gearbox.phase"] = "slip_up" if target > self.gear else "slip_down"
+            self.gear, self._shift_t = target, t
+        if holding:
+            throttle, brake = driver_pedals
+            self._plan = None
+            info["mode"] = "hold"
+        elif self.settings.throttle == "driver":
+            throttle, brake = driver_pedals
+            info["mode"] = "driver"
+        else:
+            throttle, brake = self._throttle(t, y, info, driver_pedals)
+        self._u_prev, self._v_prev = np.array([throttle, brake]), v
+        inputs = {
+            "brake.command": float(brake),
+            **self.calibration.engine_inputs(float(throttle), y),
+            "converter.lockup_capacity": capacity,
+        }
+        info.update(gear=self.gear, lockup=self.lockup.state, fallbacks=dict(self.fallbacks))
+        info["solve_time_s"] = time.perf_counter() - t0
+        return Action(inputs, modes, info)
+
+    # -- gear plan --------------------------------------------------------------------
+    def _plan_gears(self, t: float, v: float, info: dict[str, Any]) -> tuple[int, bool]:
+        st = self.settings
+        dt = st.costs.dt
+        n = max(1, round(st.horizon_s / dt))
+        speeds = np.asarray(self.cycle.speed_at(t + dt * np.arange(n + 1)), float)
+        speeds[0] = max(v, 0.0)
+        locked = self.lockup.state in ("engaging", "locked")  # an engagement is a commitment
+        if self.replay is not None:
+            r = self.replay
+            k = np.clip(np.searchsorted(r.time, t + dt * np.arange(n), "right") - 1, 0, None)
+            self.gear_plan = GearPlan(r.gear[k], r.lockup[k], float("nan"))
+            return int(r.gear[k[0]]), bool(r.lockup[k[0]])
+        try:
+            plan = plan_gears(
+                self.qs,
+                speeds,
+                self.gear,
+                locked,
+                st.costs,
+                max_shifts=st.max_shifts,
+                shift_now=t - self._shift_t >= st.min_dwell_s,
+                grade=self.grade,
+            )
+        except PtctrlError:
+            self.fallbacks["gear"] += 1
+            info["gear_fallback"] = True
+            self.gear_plan = None
+            return self.schedule.gear, False
+        self.gear_plan = plan
+        info["gear_plan"] = plan.gear.tolist()
+        info["lockup_plan"] = plan.lockup.astype(int).tolist()
+        return int(plan.gear[0]), bool(plan.lockup[0])
+
+    def _nlp_gear(self, t: float, y: Mapping[str, float], info: dict[str, Any]) -> int:
+        """Least-cost admissible gear sequence of the throttle-MPC horizon (one RTI step
+        per candidate from the same warm start)."""
+        if t - self._shift_t < self.settings.min_dwell_s:
+            return self.gear
+        var = self._variant("locked" if self.lockup.state == "locked" else "open")
+        tr, N = var.tr, self.problem.horizon
+        X0 = self._X0(var, y)
+        v_ref = self._v_ref(t, N)
+        w_min = self.qs.lockup_min_speed if self.lockup.state == "locked" else self.qs.w_idle
+        candidates = [(self.gear, None)]
+        for g in (self.gear - 1, self.gear + 1):
+            for k in self.settings.nlp_shift_stages:
+                if 1 <= g <= N_GEARS and k < N:
+                    w = self.qs.turbine_speed(v_ref[k:], g)
+                    if np.all(w <= self.qs.w_max) and (
+                        self.lockup.state != "locked" or np.all(w >= w_min)
+                    ):
+                        candidates.append((g, k))
+        best, best_cost, t0 = self.gear, np.inf, time.perf_counter()
+        for g, k in candidates:
+            gears = np.full(N + 1, self.gear)
+            if k is not None:
+                gears[k:] = g
+            P = self._stage_parameters(y, gears, v_ref)
+            p = tr.parameters(X0, P)
+            w0, lam0 = self._initial_guess(var, X0, P)
+            res = var.solver.solve(w0, p, lam0)
+            if not res.success:
+                continue
+            _, U = tr.unpack(res.w)
+            w = tr.pack(tr.rollout(X0, U, P), U)
+            cost = getattr(var.solver, "stage_cost", var.solver.cost)(w, p)
+            cost += (
+                0.0
+                if k is None
+                else self.settings.costs.shift_penalty_g * self.problem.weights.fuel
+            )
+            if cost < best_cost:
+                best, best_cost = (g if k == 0 else self.gear), cost
+        info["nlp_candidates"] = len(candidates)
+        info["nlp_time_s"] = time.perf_counter() - t0
+        return best
+
+    # -- throttle MPC -----------------------------------------------------------------
+    def _variant(self, name: str) -> _Variant:
+        if name not in self._variants:
+            model = build_control_model(self._params, name)
+            tr = transcribe(model, self.problem)
+            self._variants[name] = _Variant(model, tr, make_solver(tr), FullStateFeedback(model))
+        return self._variants[name]
+
+    def _v_ref(self, t: float, N: int) -> np.ndarray:
+        return np.asarray(self.cycle.speed_at(t + self.problem.sample_time * np.arange(N + 1)))
+
+    def _X0(self, var: _Variant, y: Mapping[str, float]) -> np.ndarray:
+        x = var.estimator.estimate(y)
+        v_prev = float(y["vehicle.v"]) if self._v_prev is None else self._v_prev
+        return var.tr.augment(x, self._u_prev, v_prev)
+
+    def _stage_parameters(
+        self, y: Mapping[str, float], gears: np.ndarray, v_ref: np.ndarray
+    ) -> np.ndarray:
+        T_m = float(y["engine.T_m"])
+        return np.array(
+            [
+                [*self._gears[int(g) - 1], self.grade, T_m, v]
+                for g, v in zip(gears, v_ref, strict=True)
+            ]
+        )
+
+    def _planned_stage_gears(self, N: int) -> np.ndarray:
+        """Gear per throttle-MPC stage from the quasi-static plan."""
+        gears = np.full(N + 1, self.gear)
+        plan = self.gear_plan
+        if plan is not None:
+            k = np.minimum(
+                (self.problem.sample_time * np.arange(N + 1) / self.settings.costs.dt).astype(int),
+                plan.gear.size - 1,
+            )
+            gears[1:] = plan.gear[k[1:]]
+        return gears
+
+    def _initial_guess(
+        self, var: _Variant, X0: np.ndarray, P: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        tr = var.tr
+        if self._plan is not None and self._plan[0] == var.model.variant:
+            _, w_prev, lam, _ = self._plan
+            _, U = tr.unpack(w_prev)
+            U = np.vstack([U[1:], U[-1:]])
+            if lam is not None:
+                lam = np.concatenate([lam[tr.nX + tr.nh :], lam[-(tr.nX + tr.nh) :]])
+        else:
+            U = np.tile(np.concatenate([self._u_prev, [0.0, 0.0]]), (tr.N, 1))
+            lam = None
+        return tr.pack(tr.rollout(X0, U, P), U), lam
+
+    def _throttle(
+        self,
+        t: float,
+        y: Mapping[str, float],
+        info: dict[str, Any],
+        driver_pedals: tuple[float, float],
+    ) -> tuple[float, float]:
+        name = "locked" if self.lockup.state == "locked" else "open"
+        var = self._variant(name)
+        tr, N = var.tr, self.problem.horizon
+        X0 = self._X0(var, y)
+        P = self._stage_parameters(y, self._planned_stage_gears(N), self._v_ref(t, N))
+        p = tr.parameters(X0, P)
+        cold = self._plan is None or self._plan[0] != name
+        w0, lam0 = self._initial_guess(var, X0, P)
+        res = var.solver.solve(w0, p, lam0)
+        for _ in range(2 if cold else 0):  # a cold start takes a few more iterations
+            if not res.success:
+                break
+            _, U = tr.unpack(res.w)
+            res2 = var.solver.solve(tr.pack(tr.rollout(X0, U, P), U), p, res.lam_g)
+            res = replace(res2, solve_time_s=res.solve_time_s + res2.solve_time_s)
+        info.update(mode="mpc", variant=name, success=res.success, status=res.status)
+        info["mpc_solve_time_s"] = res.solve_time_s
+        return self._apply(t, var, res, P, driver_pedals, info)
+
+    def _apply(
+        self,
+        t: float,
+        var: _Variant,
+        res: SolveResult,
+        P: np.ndarray,
+        driver_pedals: tuple[float, float],
+        info: dict[str, Any],
+    ) -> tuple[float, float]:
+        tr = var.tr
+        X, U = tr.unpack(res.w)
+        lb, ub = tr.lbU[:2], tr.ubU[:2]
+        ok = bool(res.success and np.all(np.isfinite(res.w)))
+        ok = ok and bool(np.all(U[0, :2] >= lb - 1e-6) and np.all(U[0, :2] <= ub + 1e-6))
+        if ok:
+            self._plan = (var.model.variant, res.w, res.lam_g, t)
+            info["fallback"] = None
+            dt = self.problem.sample_time
+            info["prediction"] = {
+                "t": (t + dt * np.arange(tr.N + 1)).tolist(),
+                "v": X[:, var.model.speed_index].tolist(),
+            }
+            u0 = np.clip(U[0, :2], lb, ub)
+            return float(u0[0]), float(u0[1])
+        if self._plan is not None and self._plan[0] == var.model.variant:
+            k = round((t - self._plan[3]) / self.problem.sample_time)
+            if 0 < k < tr.N:
+                _, U_prev = tr.unpack(self._plan[1])
+                self.fallbacks["plan"] += 1
+                info["fallback"] = "plan"
+                u0 = np.clip(U_prev[k, :2], lb, ub)
+                return float(u0[0]), float(u0[1])
+        self._plan = None
+        self.fallbacks["driver"] += 1
+        info["fallback"] = "driver"
+        return driver_pedals
+
+
+def from_context(ctx: Any) -> ShiftMpc:
+    """Registry factory: a :class:`ShiftMpc` for a
+    :class:`~ptctrl.mpc.registry.ControllerContext`.
+
+    Options: ``gear_method``, ``throttle``, ``horizon_s``, ``max_shifts`` (see
+    :class:`ShiftMpcSettings`), ``costs`` (dict of :class:`~ptctrl.mpc.dp.DpSettings`
+    fields), ``solver``, ``horizon``, ``max_iter`` and ``weights`` of the throttle-MPC
+    problem.
+    """
+    opts = dict(ctx.options)
+    keys = ("gear_method", "throttle", "horizon_s", "max_shifts", "min_dwell_s")
+    settings = ShiftMpcSettings(
+        **{k: opts[k] for k in keys if k in opts},
+        costs=DpSettings(**dict(opts.get("costs", {}))),
+    )
+    problem = MpcProblem(sample_time=ctx.dt)
+    changes = {k: opts[k] for k in ("solver", "horizon", "max_iter") if k in opts}
+    if changes:
+        problem = replace(problem, **changes)
+    problem = problem.with_weights(**{**WEIGHTS, **dict(opts.get("weights", {}))})
+    return ShiftMpc(ctx.cycle, settings, problem, params=dict(ctx.params), grade=ctx.grade)
+
+
+def dp_replay_from_context(ctx: Any) -> ShiftMpc:
+    """Registry factory: the DP optimum's gears and lock-up (:func:`~ptctrl.mpc.dp.optimal_gears`
+    with the ``costs`` option) replayed by a :class:`ShiftMpc` whose throttle MPC drives."""
+    from ptctrl.mpc.dp import optimal_gears
+
+    ctrl = from_context(ctx)
+    plan = optimal_gears(ctx.cycle, model=ctrl.qs, settings=ctrl.settings.costs, grade=ctx.grade)
+    ctrl.replay = plan
+    return ctrl

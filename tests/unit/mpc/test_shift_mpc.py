@@ -1,0 +1,97 @@
+"""Shift MPC: exact integer decision, closed loop on the plant, counted fallbacks."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from ptctrl.cycles import DriveCycle, load_cycle
+from ptctrl.errors import PtctrlError
+from ptctrl.mpc import shift_mpc
+from ptctrl.mpc.dp import N_STATES, DpSettings, transition_costs
+from ptctrl.mpc.problem import MpcProblem
+from ptctrl.mpc.quasi_static import QuasiStaticPowertrain
+from ptctrl.mpc.shift_mpc import ShiftMpc, ShiftMpcSettings, plan_gears
+from ptctrl.powertrain import default_parameters, run_cycle
+
+
+@pytest.fixture(scope="module")
+def model() -> QuasiStaticPowertrain:
+    return QuasiStaticPowertrain()
+
+
+def test_plan_is_the_best_sequence_with_at_most_one_shift(model):
+    costs = DpSettings()
+    speeds = np.array([8.0, 9.5, 11.0, 12.0, 12.5])  # [m/s], 1 s apart
+    plan = plan_gears(model, speeds, gear=2, locked=False, costs=costs, max_shifts=1)
+    op = model.stage_table(speeds, costs.dt)
+    H = speeds.size - 1
+    stage = (op.fuel_rate * costs.dt * 1e3).reshape(H, N_STATES)
+    w_t = model.turbine_speed(speeds[:-1, None], np.arange(1, 5)[None, :])
+    trans = transition_costs(costs, w_t)
+    best = np.inf
+    for seq in itertools.product(range(N_STATES), repeat=H):
+        gears = [2, *(s // 2 + 1 for s in seq)]
+        if sum(a != b for a, b in itertools.pairwise(gears)) > 1:
+            continue
+        prev, cost = 2 * (2 - 1), 0.0
+        for k, s in enumerate(seq):
+            cost += trans[k, prev, s] + stage[k, s]
+            prev = s
+        best = min(best, cost)
+    assert plan.cost == pytest.approx(best, rel=1e-12)
+    assert np.count_nonzero(np.diff(np.r_[2, plan.gear])) <= 1
+
+
+def test_plan_keeps_the_gear_during_the_dwell(model):
+    speeds = np.linspace(4.0, 16.0, 9)
+    plan = plan_gears(model, speeds, 1, False, DpSettings(), shift_now=False)
+    assert plan.gear[0] == 1
+
+
+def test_shift_mpc_drives_60_s_of_udds_with_no_more_shifts_than_the_baseline(model):
+    cycle = load_cycle("udds").segment(0.0, 60.0)
+    params = default_parameters()
+    baseline = run_cycle(cycle, params=params, dt=0.1)
+    ctrl = ShiftMpc(cycle, params=params, model=model)
+    run = run_cycle(cycle, params=params, controller=ctrl, dt=0.1)
+    assert run.kpis.shifts <= baseline.kpis.shifts
+    assert run.kpis.speed_rms_error_kmh < 1.0
+    infos = [a.info for a in run.run.actions]
+    assert all("solve_time_s" in i for i in infos)
+    assert any(i.get("mode") == "mpc" for i in infos)
+    assert sum(ctrl.fallbacks.values()) == 0
+    # engine speed within idle … limiter (the idle controller may dip a little at launch)
+    w = run.run.result["engine.w"]
+    assert np.all(w <= model.w_max)
+    assert np.all(w >= 0.85 * model.w_idle)
+
+
+def _launch() -> DriveCycle:
+    return DriveCycle.from_arrays("launch", [0.0, 0.5, 4.0], [0.0, 0.0, 15.0])
+
+
+def test_forced_solver_failure_falls_back_and_is_counted(model):
+    cycle = _launch()
+    ctrl = ShiftMpc(cycle, problem=MpcProblem(max_iter=0), model=model)
+    run = run_cycle(cycle, controller=ctrl, dt=0.1)
+    infos = [a.info for a in run.run.actions if a.info.get("mode") == "mpc"]
+    assert infos, "the MPC never ran"
+    assert all(not i["success"] and i["fallback"] == "driver" for i in infos)
+    assert ctrl.fallbacks["driver"] == len(infos)
+    assert run.run.actions[-1].info["fallbacks"]["driver"] == len(infos)
+    assert run.kpis.speed_max_error_kmh < 5.0
+
+
+def test_a_gear_plan_failure_uses_the_schedule_and_is_counted(model, monkeypatch):
+    def no_plan(*args, **kwargs):
+        raise PtctrlError("no feasible gear sequence")
+
+    monkeypatch.setattr(shift_mpc, "plan_gears", no_plan)
+    cycle = _launch()
+    ctrl = ShiftMpc(cycle, ShiftMpcSettings(throttle="driver"), model=model)
+    run = run_cycle(cycle, controller=ctrl, dt=0.1)
+    assert ctrl.fallbacks["gear"] == len(run.run.actions)
+    assert run.kpis.speed_max_error_kmh < 5.0
