@@ -10,6 +10,28 @@ about, in the same modes, and compare deviations from it.
 * :func:`sine_sweep`: ``u = u_e + a sin(2π f t)`` on one input at each frequency; the
   amplitude ratio of the steady-state sinusoid of an output against ``|G(j2πf)|``.
 
+Step-check error
+----------------
+The error is normalised per output by that output's own linear step-response amplitude
+(its final change for the settling responses here). For an exact linearization it is
+second order: proportional to the step, independent of its sign, and for a plant that
+settles it equals ``½ |y''| δ / |y'|`` of the static map ``u -> y_ss(u)`` (checked against
+exact trims in the tests). An output whose first-order response nearly cancels therefore
+shows a large *relative* error although the model is no more curved there. The Hrovat–Tobler
+converter is an example: its equations are homogeneous of degree 2 in ``(w, Q)``, so
+``Q_ss = w_p φ(SR)``; a pump-torque step in torque multiplication raises ``w_p`` and the
+speed ratio, whose effects on ``Q`` almost cancel (``ΔQ/Q`` is 13× smaller than their sum),
+and a 1 % step gives 3.1 % on ``Q`` against ≤ 2 % on the speeds. The relative errors of a
+1 % step depend only on the speed ratio (homogeneity); in multiplication the ``Q`` error
+falls from 7 % near stall to below 2 % above SR ≈ 0.65, so the thesis's operating point
+(SR 0.57) is not unusual.
+
+A plant with a pole at 0 (a free stator between two torque sources) does not settle: a
+one-sided torque step accelerates it along a ramp, the state leaves the neighbourhood of
+the operating point, and the relative error grows with ``t_final`` (default
+:func:`step_horizon`, five time constants of the slowest decaying pole); the error
+reported is that window's.
+
 Sine-sweep method
 -----------------
 The input is applied as a callable sampled by the simulator every ``dt = 1/(n f)``

@@ -18,12 +18,14 @@ from ptctrl.analysis.converter_damping import (
     converter_damping,
     damping_analysis,
 )
-from ptctrl.analysis.converter_validation import step_check
+from ptctrl.analysis.converter_validation import full_state, step_check, step_horizon
 from ptctrl.cli.main import main
 from ptctrl.linearize import find_operating_point
+from ptctrl.linearize.operating_point import TrimProblem
 from ptctrl.plant import PlantBuilder
 from ptctrl.plant.library import BearingFriction, Inertia, SpringDamper, TorqueSource
 from ptctrl.reports.damping_report import write_damping_report
+from ptctrl.sim import simulate
 
 pytestmark = pytest.mark.integration
 
@@ -76,6 +78,9 @@ RHO, L_F, AREA = 840.0, 0.28, 0.0097
 I_P, I_T, I_S = 0.092, 0.026, 0.012
 S_P, S_T, S_S = -0.001, -0.00002, 0.002
 J0 = I_P + I_S + I_T
+
+PUMP, TURB = "pump_torque.tau", "turbine_torque.tau"
+STEP_OUTPUTS = ("converter.w_p", "converter.w_t", "converter.Q")
 
 
 @pytest.fixture(scope="module")
@@ -205,6 +210,18 @@ def test_J0_choice_shifts_every_gain_by_the_inertia_ratio():
 
 
 # -- validation against the nonlinear converter -------------------------------------------------
+# Issue 4 asks for agreement within 2 % of each output's step-response amplitude for a 1 %
+# torque step. It holds for every speed in every mode and for Q in the coupling mode. Two
+# flow responses miss it (measured 3.08 % and 2.72 %); the tests after this one show why
+# (not a trim, initial-state, linearization, tolerance or mode error, but the curvature of
+# the Hrovat–Tobler equations against a flow response that is almost zero to first order).
+FLOW_EXCEPTIONS = {
+    # (mode, stepped input): bound on the Q error [-], measured value in the comment
+    ("multiplication", "pump_torque.tau"): 0.035,  # 3.08 %, = steady-state curvature
+    ("reverse", "pump_torque.tau"): 0.035,  # 2.72 %, grows with the window (free stator)
+}
+
+
 @pytest.mark.parametrize("label", CONVERTER_MODES)
 def test_one_percent_steps_agree_with_the_nonlinear_converter(analysis, label):
     steps = analysis.modes[label].steps
@@ -213,25 +230,160 @@ def test_one_percent_steps_agree_with_the_nonlinear_converter(analysis, label):
         assert not s.events  # the stator stays in the linearized mode
         assert s.error["converter.w_p"] < 0.02
         assert s.error["converter.w_t"] < 0.02
-        # the flow is the most nonlinear signal: up to 3.1 % for a 1 % step (second order,
-        # see the halving test below)
-        assert s.error["converter.Q"] < 0.035
+        assert s.error["converter.Q"] < FLOW_EXCEPTIONS.get((label, s.input), 0.02)
+
+
+@pytest.mark.parametrize("label", CONVERTER_MODES)
+def test_the_unstepped_nonlinear_run_stays_on_the_trim(analysis, label):
+    """The trim is a steady state of the hybrid plant and the run starts exactly on it, so
+    none of the step error is an offset or drift: without the step the outputs move by
+    less than 1e-4 of the smallest step-response amplitude."""
+    mode = analysis.modes[label]
+    op, plant = mode.operating_point, mode.case.plant
+    assert op.residual < 1e-9
+    horizon = step_horizon(mode.model)
+    res = simulate(
+        plant,
+        dict(zip(op.p_names, map(float, op.p), strict=True)),
+        {n: float(op.u[n]) for n in plant.input_names},
+        horizon,
+        x0=full_state(plant, op),
+        modes=op.modes,
+        dt=horizon / 200,
+    )
+    assert not res.events
+    for out in mode.steps[0].error:
+        amplitude = min(np.max(np.abs(s.linear[out])) for s in mode.steps)
+        assert np.max(np.abs(res[out] - op[out])) < 1e-4 * amplitude, out
+
+
+def _locked_steady_state(mode, tau_p, tau_t):
+    """Exact steady state of the locked-stator converter at the torques (trim)."""
+    op = mode.operating_point
+    problem = TrimProblem(mode.case.plant, modes=op.modes, fix=[PUMP, TURB], free=[])
+    point = problem.solve({PUMP: tau_p, TURB: tau_t}, op.p, {k: op[k] for k in STEP_OUTPUTS})
+    return np.array([point[k] for k in STEP_OUTPUTS])
+
+
+def test_multiplication_step_error_is_the_curvature_of_the_steady_state_map(analysis):
+    """With the stator locked the converter settles, so the step error at the end of the
+    window is the second-order term of the static map τ -> x_ss(τ), which exact trims
+    measure independently of the simulator and of the linear model:
+
+    * central differences of the trims equal the linear DC gain to O(δ²) (the Jacobian
+      is the exact tangent at the operating point: no linearization error);
+    * the second difference predicts the relative error ½ |x''| δ / |x'| of the two
+      largest step errors (Q for the pump step, w_p for the turbine step) to within the
+      third-order remainder, here 5 %.
+    """
+    mode = analysis.modes["multiplication"]
+    op = mode.operating_point
+    model = mode.model.select(inputs=[PUMP, TURB], outputs=list(STEP_OUTPUTS))
+    dc = model.C @ np.linalg.solve(-model.A, model.B) + model.D
+    x0 = np.array([op[k] for k in STEP_OUTPUTS])
+    largest = {PUMP: "converter.Q", TURB: "converter.w_p"}
+    for j, inp in enumerate((PUMP, TURB)):
+        step = next(s for s in mode.steps if s.input == inp)
+        d = step.step
+
+        def trim(delta, inp=inp):
+            tau = {PUMP: op[PUMP], TURB: op[TURB]}
+            tau[inp] += delta
+            return _locked_steady_state(mode, tau[PUMP], tau[TURB])
+
+        small = 0.1 * d
+        central = (trim(small) - trim(-small)) / (2 * small)
+        np.testing.assert_allclose(central, dc[:, j], rtol=1e-5)
+        plus, minus = trim(d), trim(-d)
+        second = (plus - 2 * x0 + minus) / d**2
+        predicted = np.abs(0.5 * second * d / dc[:, j])
+        i = STEP_OUTPUTS.index(largest[inp])
+        assert step.error[largest[inp]] == pytest.approx(predicted[i], rel=0.05)
+        # and the nonlinear run approaches the exact trim as the linear one approaches its
+        # DC value (the window ends 5 time constants of the slowest pole in, e^-5 short)
+        final_nl = np.array([step.nonlinear[k][-1] for k in STEP_OUTPUTS])
+        final_lin = np.array([step.linear[k][-1] for k in STEP_OUTPUTS])
+        unsettled = np.abs(final_lin - dc[:, j] * d)
+        assert np.all(np.abs(final_nl - (plus - x0)) < 1.2 * unsettled)
+
+
+def test_flow_response_to_pump_torque_is_small_not_curved(analysis):
+    """Why Q, and not the speeds, misses 2 % for the pump-torque step in multiplication.
+
+    The locked-stator equations are homogeneous of degree 2 in (w, Q) (torques ρQ·L,
+    flow equation quadratic), so scaling the torques by λ² scales the steady state by λ
+    and Q_ss = w_p φ(SR). A pump-torque step raises w_p by 0.75 % and the speed ratio by
+    2.1 %; φ falls with SR, and the two effects on Q nearly cancel (ΔQ/Q = −0.13 %, 13×
+    smaller than the sum of their magnitudes). The second-order error of Q relative to
+    its operating value is no larger than that of the speeds; it is only large relative
+    to Q's own tiny first-order response.
+    """
+    mode = analysis.modes["multiplication"]
+    op = mode.operating_point
+    x0 = np.array([op[k] for k in STEP_OUTPUTS])
+    # homogeneity: torques × 4 -> speeds and flow × 2
+    np.testing.assert_allclose(
+        _locked_steady_state(mode, 4 * op[PUMP], 4 * op[TURB]), 2 * x0, rtol=1e-9
+    )
+    step = next(s for s in mode.steps if s.input == PUMP)
+    lin = np.array([step.linear[k][-1] for k in STEP_OUTPUTS]) / x0
+    r_wp, r_wt, r_q = lin
+    scale, ratio = r_wp, r_q - r_wp  # Q = w_p φ(SR): ΔQ/Q = Δw_p/w_p + Δφ/φ
+    assert scale > 0 > ratio
+    assert (abs(scale) + abs(ratio)) / abs(r_q) > 10
+    assert abs(r_q) < 0.1 * max(abs(r_wp), abs(r_wt))
+    second_order = {
+        k: np.max(np.abs(step.nonlinear[k] - step.linear[k])) / abs(op[k]) for k in STEP_OUTPUTS
+    }
+    assert second_order["converter.Q"] <= max(
+        second_order["converter.w_p"], second_order["converter.w_t"]
+    )
+
+
+def test_free_stator_step_error_grows_with_the_window(analysis):
+    """With the stator free the net torque of a one-sided step accelerates the whole
+    converter (the pole at 0): the response is a ramp, leaves the neighbourhood of the
+    operating point, and its relative error grows with the comparison window. The
+    default window (5 time constants of the slowest decaying pole, 0.22 s in reverse)
+    ends with w_p already 3 % below its operating value for a 1 % torque step."""
+    mode = analysis.modes["reverse"]
+    op = mode.operating_point
+    step = next(s for s in mode.steps if s.input == PUMP)
+    assert step.t[-1] == pytest.approx(step_horizon(mode.model))
+    assert abs(step.linear["converter.w_p"][-1] / op["converter.w_p"]) > 0.02
+    horizon = step.t[-1]
+    errors = [
+        step_check(
+            mode.case.plant,
+            mode.model,
+            PUMP,
+            step=step.step,
+            outputs=["converter.Q"],
+            t_final=k * horizon,
+        ).error["converter.Q"]
+        for k in (0.5, 1.0, 2.0)
+    ]
+    assert errors[1] == pytest.approx(step.error["converter.Q"], rel=1e-6)
+    assert errors[0] < errors[1] < errors[2]
+    assert errors[2] > 2 * errors[1]
 
 
 def test_step_error_is_second_order_in_the_step(analysis):
     """An exact linearization leaves an error proportional to the step squared, i.e. a
-    relative error proportional to the step: halving the step halves it."""
+    relative error proportional to the step: halving the step halves it, and reversing
+    it keeps its size."""
     mode = analysis.modes["multiplication"]
     full = next(s for s in mode.steps if s.input == "pump_torque.tau")
-    half = step_check(
-        mode.case.plant,
-        mode.model,
-        "pump_torque.tau",
-        fraction=0.005,
-        outputs=list(full.error),
-    )
-    for out, err in full.error.items():
-        assert err / half.error[out] == pytest.approx(2.0, rel=0.1), out
+    for fraction, ratio in ((0.005, 2.0), (-0.01, 1.0)):
+        other = step_check(
+            mode.case.plant,
+            mode.model,
+            "pump_torque.tau",
+            fraction=fraction,
+            outputs=list(full.error),
+        )
+        for out, err in full.error.items():
+            assert err / other.error[out] == pytest.approx(ratio, rel=0.1), out
 
 
 @pytest.mark.parametrize("label", CONVERTER_MODES)
