@@ -11,6 +11,7 @@ checked at once (event iteration) until a consistent mode combination is found.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -22,7 +23,11 @@ from ptctrl.plant.dae import ModeDae
 from ptctrl.plant.plant import Plant
 from ptctrl.sim.compiled import compiled_integrator, compiler_available
 
-__all__ = ["Event", "Simulator", "SolverOptions"]
+__all__ = ["LOOKAHEAD", "Event", "Simulator", "SolverOptions"]
+
+#: A step reaches this multiple of the linearly extrapolated time to the next guard
+#: crossing (room for a guard whose rate grows, e.g. an accelerating crank).
+LOOKAHEAD = 1.5
 
 
 @dataclass(frozen=True)
@@ -42,6 +47,9 @@ class SolverOptions:
         Mode switches allowed at one instant before the simulation reports chattering.
     max_num_steps
         Internal integrator steps allowed per call.
+    max_events_per_advance
+        Guard events allowed in one :meth:`Simulator.advance` call before it reports Zeno
+        behaviour.
     jit
         Compile each mode's integrator to machine code (about twice as fast per step;
         ~0.5 s to compile a mode the first time, then loaded from the disk cache of
@@ -54,6 +62,7 @@ class SolverOptions:
     event_time_tol: float = 1e-10
     max_event_iterations: int = 20
     max_num_steps: int = 100_000
+    max_events_per_advance: int = 1000
     jit: bool = False
 
 
@@ -370,31 +379,52 @@ class Simulator:
         return x1, z1, q
 
     def advance(self, t_end: float) -> None:
-        """Integrate to ``t_end`` with the current inputs, handling every event on the way."""
+        """Integrate to ``t_end`` with the current inputs, handling every event on the way.
+
+        Each step ends at ``t_end`` or shortly after the earliest guard crossing that the
+        guards' rates predict (:data:`LOOKAHEAD` times the linear extrapolation), so a
+        crossing is bracketed by a short interval rather than the whole remaining one —
+        what makes the crank-angle engine's twelve events per cycle cheap.
+        """
         n_events = 0
         while self.t < t_end - 1e-15 * max(1.0, abs(t_end)):
             tools = self.tools()
-            H = t_end - self.t
-            x1, z1 = self._integrate(tools, H)
+            H = min(t_end - self.t, self._predicted_step(tools))
+            x1, z1, q1 = self._integrate_with_energy(tools, H)
             obs_end = tools.observe(x1, z1, self.u, self.p).full().ravel()
             crossing = self._crossings(tools, obs_end)
             if not crossing:
-                self.energy_integral += self._last_quadrature
-                self.t, self.x, self.z = t_end, x1, z1
+                self.energy_integral += q1
+                self._last_quadrature = q1
+                self.t, self.x, self.z = (t_end if H >= t_end - self.t else self.t + H), x1, z1
                 self._obs = obs_end
-                return
-            h_star = min(self._locate(tools, i, H) for i in crossing)
-            x_s, z_s = self._integrate(tools, h_star)
-            self.energy_integral += self._last_quadrature
+                continue
+            h_star, x_s, z_s, q_s = min(
+                (self._locate(tools, i, H, (x1, z1, q1), obs_end) for i in crossing),
+                key=lambda hit: hit[0],
+            )
+            self.energy_integral += q_s
+            self._last_quadrature = q_s
             self.t, self.x, self.z = self.t + h_star, x_s, z_s
             self._obs = None
             self._enter(self.full_state(), cause="guard", in_mode=True)
             n_events += 1
-            if n_events > 1000:
+            if n_events > self.options.max_events_per_advance:
                 raise SimulationError(
-                    f"more than 1000 events before t = {t_end:.9g} s (Zeno behaviour?) "
-                    f"at t = {self.t:.9g} s in mode {self.modes}"
+                    f"more than {self.options.max_events_per_advance} events before "
+                    f"t = {t_end:.9g} s (Zeno behaviour?) at t = {self.t:.9g} s in mode "
+                    f"{self.modes}"
                 )
+
+    def _predicted_step(self, tools: _ModeTools) -> float:
+        """Step to the earliest guard crossing the current rates predict (``inf`` if none)."""
+        if not tools.n_guards:
+            return math.inf
+        g, rate = self._guards_now(tools)
+        falling = (rate < 0.0) & (g > 0.0)
+        if not np.any(falling):
+            return math.inf
+        return LOOKAHEAD * float(np.min(g[falling] / -rate[falling]))
 
     def _crossings(self, tools: _ModeTools, obs_end: np.ndarray) -> list[int]:
         if not tools.dae.guard_info:
@@ -402,42 +432,51 @@ class Simulator:
         g1 = obs_end[: tools.n_guards]
         return [i for i in range(len(g1)) if g1[i] < -self.options.guard_tol]
 
-    def _locate(self, tools: _ModeTools, i: int, H: float) -> float:
-        """Smallest step after which guard ``i`` is below ``-guard_tol`` (Illinois).
+    def _locate(
+        self,
+        tools: _ModeTools,
+        i: int,
+        H: float,
+        end: tuple[np.ndarray, np.ndarray, np.ndarray],
+        obs_end: np.ndarray,
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """Smallest step after which guard ``i`` is below ``-guard_tol``, and the state there.
 
-        Returning the upper end of the bracket guarantees that the guard is violated
-        where the mode switches, so the event iteration always acts on it.
+        Newton on the guard with its exact rate (from whichever end of the bracket moved
+        last), safeguarded by the bracket (Illinois-weighted secant, then bisection). The
+        target is ``g = -2·guard_tol``, and only steps whose guard is below ``-guard_tol``
+        become the upper end, so the returned point always switches the mode. Converged
+        when the guard is within one ``guard_tol`` of the target or the bracket is
+        narrower than ``event_time_tol``.
         """
         tol = self.options.guard_tol
-
-        def guard_after(h: float) -> float:
-            x, z = self._integrate(tools, h)
-            return float(np.array(tools.guards(x, z, self.u, self.p)).ravel()[i]) + tol
-
-        lo, hi = 0.0, H
-        g_lo = float(np.array(tools.guards(self.x, self.z, self.u, self.p)).ravel()[i]) + tol
-        g_hi = guard_after(H)
-        if g_lo <= 0.0:
-            return 0.0
-        side = 0
-        for _ in range(200):
-            if hi - lo <= self.options.event_time_tol:
+        n = tools.n_guards
+        target = -2.0 * tol
+        g0, r0 = self._guards_now(tools)
+        if g0[i] <= -tol:
+            x, z, q = self._integrate_with_energy(tools, 0.0)
+            return 0.0, x, z, q
+        lo, G_lo, r_lo = 0.0, g0[i] - target, r0[i]
+        hi, G_hi, r_hi = H, obs_end[i] - target, obs_end[n + i]
+        best = end
+        last = "hi"
+        for _ in range(100):
+            if hi - lo <= self.options.event_time_tol or G_hi >= -tol:
                 break
-            mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-            if not lo < mid < hi:
-                mid = 0.5 * (lo + hi)
-            g_mid = guard_after(mid)
-            if g_mid < 0.0:
-                hi, g_hi = mid, g_mid
-                if side == -1:
-                    g_lo *= 0.5
-                side = -1
+            G, r, base = (G_hi, r_hi, hi) if last == "hi" else (G_lo, r_lo, lo)
+            cand = base - G / r if r < 0.0 else math.nan
+            if not lo < cand < hi:
+                cand = (lo * G_hi - hi * G_lo) / (G_hi - G_lo)
+                if not lo < cand < hi:
+                    cand = 0.5 * (lo + hi)
+            x, z, q = self._integrate_with_energy(tools, cand)
+            obs = tools.observe(x, z, self.u, self.p).full().ravel()
+            g_c, r_c = obs[i], obs[n + i]
+            if g_c < -tol:
+                hi, G_hi, r_hi, best, last = cand, g_c - target, r_c, (x, z, q), "hi"
             else:
-                lo, g_lo = mid, g_mid
-                if side == 1:
-                    g_hi *= 0.5
-                side = 1
-        return hi
+                lo, G_lo, r_lo, last = cand, g_c - target, r_c, "lo"
+        return (hi, *best)
 
     # -- observation ---------------------------------------------------------------------------
     def signals(self) -> np.ndarray:
