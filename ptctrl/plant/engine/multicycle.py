@@ -139,6 +139,9 @@ class MultiCycleEngine(Component):
     wiebe_duration = _p("rad", 60 * _DEG, "Wiebe burn duration", positive=True)
     wiebe_delay = _p("rad", 0.0, "ignition delay from spark to start of combustion", lower=0.0)
     p_crankcase = _p("Pa", 1.0e5, "pressure under the pistons (4.45)", positive=True)
+    valve_event_width = _p(
+        "rad", 0.25 * _DEG, "angle over which IVC and EVO switch (at BDC)", positive=True
+    )
     # MBT of the closed cycle (max gross work, frozen gas, Wiebe 5/2/60°), fitted over
     # 1000-5000 rpm and p_m 0.35-0.95 bar (error < 0.7°): almost constant, as a burn fixed in
     # crank degrees has no speed or load trend
@@ -298,11 +301,12 @@ class MultiCycleEngine(Component):
             # intake stroke (ψ < −π): manifold pressure, the gas drawn in ∝ displacement;
             # the state p follows m R_u T_IVC/V so that it starts the compression at IVC
             comp = self._rates(0, s, q, psi, w)
-            intake = psi < -math.pi
+            intake = 1.0 - self._valve_step(psi + math.pi)  # 1 before IVC (BDC), 0 after
             R_u = mixture.R_u
-            rates["p"] = ca.if_else(intake, -q["m"] * R_u * s["T_ivc"] * dV * w / V**2, comp["p"])
-            out["p"] = ca.if_else(intake, self.p_m.sym, s["p"])
-            out["m_in"] = ca.if_else(intake, s["m_gas"] * dV * w / V_d, 0.0)
+            shadow = -q["m"] * R_u * s["T_ivc"] * dV * w / V**2
+            rates["p"] = intake * shadow + (1.0 - intake) * comp["p"]
+            out["p"] = intake * self.p_m.sym + (1.0 - intake) * s["p"]
+            out["m_in"] = intake * s["m_gas"] * dV * w / V_d
             self._cycle_start(eq, i, st, s, q, V, T_burned)
             eq.guard(theta_c0 - psi, var, "combustion")
         elif mode == "combustion":
@@ -321,11 +325,11 @@ class MultiCycleEngine(Component):
             # temperature of 4.22 (corrected exponent)
             exp_rates = self._rates(2, s, q, psi, w)
             self._peak(exp_rates, s)
-            open_ = psi >= math.pi
+            open_ = self._valve_step(psi - math.pi)  # 0 before EVO (BDC), 1 after
             for key, value in exp_rates.items():
-                rates[key] = ca.if_else(open_, 0.0, value)
-            share = ca.if_else(open_, -dV * w / V_d, 0.0)
-            out["p"] = ca.if_else(open_, self.p_exh.sym, s["p"])
+                rates[key] = (1.0 - open_) * value
+            share = -open_ * dV * w / V_d
+            out["p"] = open_ * self.p_exh.sym + (1.0 - open_) * s["p"]
             out["m_out"] = q["m"] * share
             if self.emissions:
                 out["n_no_out"], out["n_co_out"] = s["n_no"] * share, s["n_co"] * share
@@ -365,6 +369,19 @@ class MultiCycleEngine(Component):
         if self.model.burned_gas == "equilibrium":
             return ca.vertcat(s["p"] / _P_S, s["T_b"] / _T_S, 0, 0)
         return ca.vertcat(s["p"] / _P_S, 0, 0)
+
+    def _valve_step(self, angle: ca.SX) -> ca.SX:
+        """Smooth 0 → 1 step of a valve event at ``angle = 0`` [rad], width
+        :attr:`valve_event_width`.
+
+        IVC and EVO sit at BDC inside a mode (they are not events). A jump of the pressure
+        the crank sees (manifold → cylinder at IVC, cylinder → exhaust at EVO) inside a
+        mode stalls CVODES's step control, so the valves switch over a fraction of a
+        degree instead. At BDC dV/dθ = 0, so the blend changes the charge drawn from the
+        manifold (or pushed into the exhaust) only to second order in its width: by
+        about 2e-5 of the cycle's charge at the default 0.25°.
+        """
+        return 0.5 * (1.0 + ca.tanh(angle / self.valve_event_width))
 
     @staticmethod
     def _peak(rates: dict, s: dict) -> None:

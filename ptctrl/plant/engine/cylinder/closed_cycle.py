@@ -313,12 +313,13 @@ class ClosedCycleModel:
         extra = {"U_t": nan, "S_L": nan, "r_flame": nan}
         dm_e = None
         if self.burn == "wiebe":
-            # frozen beyond the phase end θ_c1 (where the two-zone equations would meet
-            # m_u -> 0): an integrator that steps past the switch before it is located
-            # (multi-cycle engine) stays finite; the closed cycle stops exactly at θ_c1
+            # frozen outside the phase θ_c0 … θ_c1 (where the two-zone equations would
+            # meet m_b -> 0 or m_u -> 0): an integrator that steps past a switch before it
+            # is located, or whose Newton iterate on the crank angle lands just before the
+            # start (multi-cycle engine), stays finite; the closed cycle stays inside
             args = self._wiebe_args(q)
-            theta_end = self.switch_angles(q)[1]
-            x_b = burn.wiebe_fraction(ca.fmin(theta, theta_end), *args)
+            theta_start, theta_end = self.switch_angles(q)
+            x_b = burn.wiebe_fraction(ca.fmin(ca.fmax(theta, theta_start), theta_end), *args)
             dm_b = ca.if_else(theta < theta_end, m * burn.wiebe_rate(theta, *args), 0.0)
         else:
             y_e, x_b = x[5], x[6]

@@ -342,8 +342,13 @@ def hohenberg_coefficient(
     ``h = C·V^−0.06·p^0.8·T^−0.4·(S̄_p + 1.4)^0.8`` with V in m³, **p in bar**, T in K and
     the mean piston speed in m/s (the thesis drops the +1.4; with p in Pa h is 10⁴× too
     large). ``C = 130`` in Hohenberg's correlation.
+
+    p and T are floored at 1 Pa and 1 K: an implicit integrator's trial iterate may pass
+    through a non-physical pressure, where the fractional powers would give NaN and
+    stall the step control; the floor never acts on a physical state.
     """
-    return c * V**-0.06 * (p / 1e5) ** 0.8 * T**-0.4 * (mean_piston_speed + speed_offset) ** 0.8
+    p_bar, T_pos = ca.fmax(p, 1.0) / 1e5, ca.fmax(T, 1.0)
+    return c * V**-0.06 * p_bar**0.8 * T_pos**-0.4 * (mean_piston_speed + speed_offset) ** 0.8
 
 
 def wall_heat_flow(h: Num, area: Num, T: Num, T_wall: Num) -> Num:
