@@ -7,6 +7,7 @@ engine ─ converter (pump | turbine) ─ gearbox ─ output_shaft ─ final_dri
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 from ptctrl.errors import AssemblyError
@@ -35,7 +36,8 @@ def _engine(variant: str) -> Component:
     if variant == "multicycle":
         from ptctrl.plant.engine.multicycle import MultiCycleEngine
 
-        return MultiCycleEngine("engine")
+        # the powertrain starts at idle (run starts settle from here, see standstill.py)
+        return MultiCycleEngine("engine", w_start=750 * math.pi / 30, p_m_start=0.35e5)
     raise AssemblyError(f"unknown engine variant '{variant}'; known: {', '.join(ENGINES)}")
 
 

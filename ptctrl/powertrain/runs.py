@@ -10,11 +10,11 @@ import numpy as np
 
 from ptctrl.controllers import BaselineController
 from ptctrl.cycles import DriveCycle
-from ptctrl.linearize import find_operating_point
 from ptctrl.plant import Plant
 from ptctrl.powertrain.builder import build_powertrain, default_parameters
 from ptctrl.powertrain.energy import energy_breakdown
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
+from ptctrl.powertrain.standstill import standstill_state
 from ptctrl.sim import ClosedLoopResult, Controller, SolverOptions, simulate_closed_loop
 
 if TYPE_CHECKING:
@@ -24,58 +24,6 @@ __all__ = ["CycleRun", "baseline_controller", "run_cycle", "standstill_state"]
 
 #: Inputs held at these values when nobody sets them.
 ROAD = {"vehicle.grade": 0.0, "vehicle.wind": 0.0}
-
-#: Modes at a standstill with the engine idling in first gear.
-STANDSTILL_MODES = {
-    "gearbox.gear": "1",
-    "gearbox.phase": "engaged",
-    "brake.state": "stuck",
-    "converter.stator": "locked",
-}
-
-
-def standstill_state(
-    plant: Plant, params: Mapping[str, float], *, grade: float = 0.0
-) -> tuple[dict[str, float], dict[str, str]]:
-    """Steady idle at rest in first gear, brake held: ``(x0, modes)`` for a run.
-
-    The engine idles against the converter at stall; distance and height are held at 0.
-    """
-    dae = plant.dae(STANDSTILL_MODES)
-    fix = {n: 0.0 for n in ("vehicle.s", "vehicle.h")}
-    inputs = {
-        "engine.throttle": 0.0,
-        "brake.command": 0.6,
-        "engine.spark_advance": 0.42,
-        "engine.phi": 1.0,
-        "engine.egr_area": 0.0,
-        "vehicle.grade": grade,
-        "vehicle.wind": 0.0,
-    }
-    if "converter.lockup_capacity" in dae.u_names:
-        inputs["converter.lockup_capacity"] = 0.0
-    fix |= {n: inputs[n] for n in dae.u_names}
-    steady = [n for n in dae.x_names if n not in ("vehicle.s", "vehicle.h")]
-    guess = {
-        "engine.w": 80.0,
-        "converter.Q": 0.02,
-        "engine.p_m": 3.0e4,
-        "engine.T_m": 293.0,
-        "engine.p_exh": 1.02e5,
-    }
-    op = find_operating_point(
-        plant,
-        params,
-        modes=STANDSTILL_MODES,
-        fix=fix,
-        guess={k: v for k, v in guess.items() if k in dae.x_names},
-        steady=steady,
-        tol=1e-6,  # residuals are in Pa/s and rad/s²
-    )
-    full = dict(
-        zip(plant.state_names, np.array(dae.expand(op.x_vector, op.p)).ravel(), strict=True)
-    )
-    return full, dict(STANDSTILL_MODES)
 
 
 def baseline_controller(cycle: DriveCycle, params: Mapping[str, float]) -> BaselineController:
