@@ -50,6 +50,11 @@ class SolverOptions:
     max_events_per_advance
         Guard events allowed in one :meth:`Simulator.advance` call before it reports Zeno
         behaviour.
+    method
+        ``"bdf"`` (stiff: BDF with Newton, the default) or ``"adams"`` (Adams–Moulton with
+        functional iteration, no Jacobian: for pure ODEs that are only mildly stiff, e.g.
+        the crank-angle engine, whose burning cylinder makes the Newton iteration of BDF
+        stall). IDAS (DAEs) always uses BDF.
     jit
         Compile each mode's integrator to machine code (about twice as fast per step;
         ~0.5 s to compile a mode the first time, then loaded from the disk cache of
@@ -63,7 +68,14 @@ class SolverOptions:
     max_event_iterations: int = 20
     max_num_steps: int = 100_000
     max_events_per_advance: int = 1000
+    method: str = "bdf"
     jit: bool = False
+
+    def __post_init__(self) -> None:
+        if self.method not in ("bdf", "adams"):
+            raise SimulationError(
+                f"SolverOptions.method must be 'bdf' or 'adams', not {self.method!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -155,6 +167,8 @@ class Simulator:
             "max_num_steps": self.options.max_num_steps,
         }
         solver = "cvodes" if dae.is_ode else "idas"
+        if self.options.method == "adams" and solver == "cvodes":
+            opts |= {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
         if dae.x.numel() == 0:
             # nothing to integrate (all motion grounded, no other states)
             integrator = None

@@ -74,6 +74,8 @@ _C1, _C2 = gas.eta_n_coefficients_si()[1:]
 _P_S, _T_S, _ = SCALES
 #: Cylinder numbers (firing order 1-2-4-3).
 CYLINDERS = (1, 2, 3, 4)
+#: Pressure band [Pa] over which the peak-pressure tracker lets go (see ``_peak``).
+PEAK_BAND = 100.0
 #: Values of each cylinder's mode variable ``cylN``, in cycle order.
 PHASE_MODES = ("induction", "combustion", "expansion")
 # mode and cycle angle psi of each cylinder at theta = 0
@@ -385,8 +387,17 @@ class MultiCycleEngine(Component):
 
     @staticmethod
     def _peak(rates: dict, s: dict) -> None:
-        """Track the cycle's peak pressure (for the Chen–Flynn friction)."""
-        rates["p_peak"] = ca.if_else(s["p"] >= s["p_peak"], ca.fmax(rates["p"], 0), 0)
+        """Track the cycle's peak pressure (for the Chen–Flynn friction).
+
+        ``ṗ_peak = max(ṗ, 0)·clip(1 + (p − p_peak)/Δ, 0, 1)`` with Δ = :data:`PEAK_BAND`:
+        it follows a rising pressure and holds otherwise, like a switch on
+        ``p ≥ p_peak``, but is continuous in the state. The switch made the right-hand
+        side jump where p_peak meets p, so CVODES's Newton iteration on the burning
+        cylinder failed (a drive-cycle run stalled there); the peak is now within Δ of
+        the true one (1e-4 of a typical peak, far below what the friction law resolves).
+        """
+        follow = ca.fmin(ca.fmax(1.0 + (s["p"] - s["p_peak"]) / PEAK_BAND, 0.0), 1.0)
+        rates["p_peak"] = ca.fmax(rates["p"], 0) * follow
 
     def _burned_temperature(self, s: dict, q: dict, V: ca.SX, mixture: thermo.GasMixture):  # type: ignore[no-untyped-def]
         if self.model.burned_gas == "frozen":
