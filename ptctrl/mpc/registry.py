@@ -9,6 +9,7 @@ A factory takes a :class:`ControllerContext` and returns any
 
 from __future__ import annotations
 
+import functools
 import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -86,8 +87,20 @@ CONTROLLERS: dict[str, Callable[[ControllerContext], Controller] | str] = {
     "dp": "ptctrl.mpc.dp:from_context",
 }
 
-#: Plant name -> :class:`PlantSpec` (the multi-cycle plant of issue 7 goes here).
-PLANTS: dict[str, PlantSpec] = {"mvem": PlantSpec(_mvem, "mvem")}
+
+@functools.cache
+def _multicycle() -> Plant:
+    # one plant per process: its many mode combinations are assembled only once
+    from ptctrl.powertrain import build_powertrain
+
+    return build_powertrain("multicycle")
+
+
+#: Plant name -> :class:`PlantSpec`.
+PLANTS: dict[str, PlantSpec] = {
+    "mvem": PlantSpec(_mvem, "mvem"),
+    "multicycle": PlantSpec(_multicycle, "multicycle"),
+}
 
 
 def register_controller(name: str, factory: Callable[[ControllerContext], Controller]) -> None:

@@ -102,9 +102,9 @@ def run_closed_loop(
     options
         Controller options (see the factory, e.g. :func:`ptctrl.mpc.throttle_mpc.from_context`).
     solver_options
-        Plant integrator settings (default rtol 1e-6).
+        Plant integrator settings (default :func:`~ptctrl.powertrain.solver_defaults`).
     """
-    from ptctrl.powertrain import default_parameters, standstill_state
+    from ptctrl.powertrain import default_parameters, solver_defaults, standstill_state
 
     spec = plant_spec(plant)
     values = default_parameters(spec.engine, params)
@@ -121,7 +121,7 @@ def run_closed_loop(
         inputs={"vehicle.grade": grade, "vehicle.wind": 0.0},
         x0=x0,
         modes=modes,
-        options=solver_options or SolverOptions(rtol=1e-6, atol=1e-8),
+        options=solver_options or solver_defaults(spec.engine),
     )
     kpis = closed_loop_kpis(run, cycle, controller=controller, plant=plant)
     return ClosedLoopRun(cycle, ctrl, run, kpis)

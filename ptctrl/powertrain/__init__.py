@@ -1,6 +1,6 @@
 """The assembled conventional powertrain and its drive-cycle runs."""
 
-from ptctrl.powertrain.builder import ENGINES, build_powertrain, default_parameters
+from ptctrl.powertrain.builder import ENGINES, build_powertrain, default_parameters, solver_defaults
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
 from ptctrl.powertrain.runs import CycleRun, baseline_controller, run_cycle, standstill_state
 
@@ -13,5 +13,6 @@ __all__ = [
     "cycle_kpis",
     "default_parameters",
     "run_cycle",
+    "solver_defaults",
     "standstill_state",
 ]

@@ -16,8 +16,9 @@ from ptctrl.plant.converter import TorqueConverter
 from ptctrl.plant.driveline import AutomaticGearbox, DiscBrake, Tire, Vehicle
 from ptctrl.plant.library import IdealGear, Inertia, SpringDamper
 from ptctrl.plant.parameters import ParameterSet, load_parameters, packaged_parameter_file
+from ptctrl.sim import SolverOptions
 
-__all__ = ["ENGINES", "build_powertrain", "default_parameters"]
+__all__ = ["ENGINES", "build_powertrain", "default_parameters", "solver_defaults"]
 
 #: Engine variants :func:`build_powertrain` knows.
 ENGINES = ("mvem", "multicycle")
@@ -98,3 +99,19 @@ def default_parameters(
     for name in _PARAMETER_FILES[engine]:
         merged = merged.merged(load_parameters(packaged_parameter_file(name)))
     return merged.with_overrides(dict(overrides or {})) if overrides else merged
+
+
+def solver_defaults(engine: str = "mvem") -> SolverOptions:
+    """Integrator settings for runs of the powertrain with ``engine``.
+
+    rtol 1e-6 (what the KPIs tolerate). The crank-angle engine adds JIT-compiled
+    integrators (it visits many mode combinations, each loaded from the disk cache after
+    its first compilation) and Adams–Moulton: its fastest eigenvalues (~7e3 1/s) are
+    well inside Adams's stability region at the steps the combustion needs anyway, and
+    BDF's Newton iteration stalled on the burning cylinder.
+    """
+    if engine not in _PARAMETER_FILES:
+        raise AssemblyError(f"unknown engine variant '{engine}'; known: {', '.join(ENGINES)}")
+    if engine == "multicycle":
+        return SolverOptions(rtol=1e-6, atol=1e-8, jit=True, method="adams")
+    return SolverOptions(rtol=1e-6, atol=1e-8)

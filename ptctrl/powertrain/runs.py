@@ -11,7 +11,7 @@ import numpy as np
 from ptctrl.controllers import BaselineController
 from ptctrl.cycles import DriveCycle
 from ptctrl.plant import Plant
-from ptctrl.powertrain.builder import build_powertrain, default_parameters
+from ptctrl.powertrain.builder import build_powertrain, default_parameters, solver_defaults
 from ptctrl.powertrain.energy import energy_breakdown
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
 from ptctrl.powertrain.standstill import standstill_state
@@ -112,7 +112,7 @@ def run_cycle(
     dt
         Controller sample period [s].
     options
-        Integrator settings (default rtol 1e-6, which the KPIs tolerate).
+        Integrator settings (default :func:`~ptctrl.powertrain.solver_defaults`).
     progress
         Called with the simulated time [s] about once per simulated second.
     """
@@ -129,6 +129,6 @@ def run_cycle(
         inputs=ROAD,
         x0=x0,
         modes=modes,
-        options=options or SolverOptions(rtol=1e-6, atol=1e-8),
+        options=options or solver_defaults(engine),
     )
     return CycleRun(cycle, run, cycle_kpis(run, cycle))

@@ -137,8 +137,7 @@ def settled_idle_state(
     settle_s
         Settling time [s].
     """
-    from ptctrl.powertrain.builder import build_powertrain, default_parameters
-    from ptctrl.sim import SolverOptions
+    from ptctrl.powertrain.builder import build_powertrain, default_parameters, solver_defaults
     from ptctrl.sim.simulator import Simulator
 
     shared = {k: v for k, v in dict(params).items() if not k.startswith("engine.")}
@@ -150,7 +149,7 @@ def settled_idle_state(
         for k, v in x_mvem.items()
         if k in plant.state_names and (not k.startswith("engine.") or k in engine_states)
     }
-    sim = Simulator(plant, params, SolverOptions(rtol=1e-6, atol=1e-8, jit=True))
+    sim = Simulator(plant, params, solver_defaults("multicycle"))
     inputs = _idle_inputs(plant.input_names, grade)
     u = np.array([inputs.get(n, 0.0) for n in plant.input_names])
     sim.reset(0.0, x0, modes=STANDSTILL_MODES, u=u)
