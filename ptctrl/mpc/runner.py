@@ -71,6 +71,18 @@ class ClosedLoopRun:
         return fig
 
 
+def _model_parameters(engine: str, values: Mapping[str, float]) -> Mapping[str, float]:
+    """What the controllers' (mean-value) models are built from: the plant's values, or
+    with another engine in the plant, the mean-value engine's calibration with the
+    plant's converter, driveline and vehicle values."""
+    from ptctrl.powertrain import default_parameters
+
+    if engine == "mvem":
+        return values
+    shared = {k: v for k, v in values.items() if not k.startswith("engine.")}
+    return default_parameters("mvem", shared)
+
+
 def run_closed_loop(
     controller: str,
     cycle: DriveCycle,
@@ -94,7 +106,8 @@ def run_closed_loop(
         Name in :data:`ptctrl.mpc.registry.PLANTS`.
     params
         Overrides of the default parameters (by path); the plant and the controller's
-        models both use them.
+        models both use them (with the multi-cycle plant, the models keep the mean-value
+        engine's calibration and take every other value from the plant).
     grade
         Road grade [rad], constant over the run (the car starts held on it).
     dt
@@ -110,7 +123,9 @@ def run_closed_loop(
     values = default_parameters(spec.engine, params)
     model = spec.build()
     x0, modes = standstill_state(model, values, grade=grade)
-    ctx = ControllerContext(cycle, values, dt, grade, plant, dict(options or {}))
+    ctx = ControllerContext(
+        cycle, _model_parameters(spec.engine, values), dt, grade, plant, dict(options or {})
+    )
     ctrl = make_controller(controller, ctx)
     run = simulate_closed_loop(
         model,

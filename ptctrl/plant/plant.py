@@ -61,6 +61,7 @@ class Plant:
             for m in c.mode_declarations().values()
         }
         self._kinetic_hessian: ca.Function | None = None
+        self._projections: dict[tuple[int, bytes], np.ndarray] = {}
 
     # -- modes -----------------------------------------------------------------------
     def default_modes(self) -> dict[str, str]:
@@ -175,16 +176,27 @@ class Plant:
         mode (a plastic impact); states carrying no kinetic energy keep their values
         exactly. For a consistent ``x_full`` the result reproduces it.
         """
+        key = (id(dae), p.tobytes())
+        P = self._projections.get(key)
+        if P is None:
+            P = self._projection_matrix(dae, p)
+            if len(self._projections) > 512:  # long hybrid runs: bounded memory
+                self._projections.clear()
+            self._projections[key] = P
+        return P @ x_full
+
+    def _projection_matrix(self, dae: ModeDae, p: np.ndarray) -> np.ndarray:
+        """The linear map ``x_full -> x`` of :meth:`project_state` (per mode and ``p``)."""
         T = dae.expand_matrix(p)
         W = self.kinetic_metric(p)
         massless = np.where(np.abs(np.diag(W)) <= 0.0)[0]
         n = T.shape[1]
-        # minimise ½(Tx - xf)ᵀW(Tx - xf) s.t. (Tx - xf)_i = 0 for massless rows
+        # minimise ½(Tx - xf)ᵀW(Tx - xf) s.t. (Tx - xf)_i = 0 for massless rows: the
+        # minimum-norm solution of the KKT system, linear in xf
         E = T[massless, :]
         kkt = np.block([[T.T @ W @ T, E.T], [E, np.zeros((len(massless), len(massless)))]])
-        rhs = np.concatenate([T.T @ W @ x_full, x_full[massless]])
-        sol, *_ = np.linalg.lstsq(kkt, rhs, rcond=None)
-        return sol[:n]
+        B = np.vstack([T.T @ W, np.eye(len(self.state_names))[massless, :]])
+        return (np.linalg.pinv(kkt) @ B)[:n]
 
     def state_dict(self, x_full: np.ndarray) -> dict[str, float]:
         """Full state vector as a name -> value dict."""

@@ -6,8 +6,8 @@ from collections.abc import Mapping
 
 from ptctrl.controllers import PedalProfile
 from ptctrl.plant import Plant
-from ptctrl.powertrain.builder import build_powertrain, default_parameters
-from ptctrl.powertrain.runs import standstill_state
+from ptctrl.powertrain.builder import build_powertrain, default_parameters, solver_defaults
+from ptctrl.powertrain.standstill import standstill_state
 from ptctrl.sim import ClosedLoopResult, SolverOptions, simulate_closed_loop
 
 __all__ = ["ramp", "run_profile"]
@@ -36,9 +36,15 @@ def run_profile(
     grade: float = 0.0,
     dt: float = 0.05,
     options: SolverOptions | None = None,
+    record_dt: float | None = None,
 ) -> ClosedLoopResult:
     """Run ``profile`` from a standstill (engine idling, first gear) on a road of ``grade``
-    [rad] for ``t_final`` seconds."""
+    [rad] for ``t_final`` seconds.
+
+    ``dt`` is the controller period [s], ``record_dt`` an optional finer output interval
+    [s]; the integrator settings default to rtol 1e-7 (mean-value engine) or
+    :func:`~ptctrl.powertrain.solver_defaults` (crank-angle engine).
+    """
     values = default_parameters(engine, params)
     plant = plant or build_powertrain(engine)
     x0, modes = standstill_state(plant, values, grade=grade)
@@ -51,5 +57,12 @@ def run_profile(
         inputs={"vehicle.grade": grade, "vehicle.wind": 0.0},
         x0=x0,
         modes=modes,
-        options=options or SolverOptions(rtol=1e-7, atol=1e-9),
+        options=options or _default_options(engine),
+        record_dt=record_dt,
     )
+
+
+def _default_options(engine: str) -> SolverOptions:
+    if engine == "mvem":
+        return SolverOptions(rtol=1e-7, atol=1e-9)
+    return solver_defaults(engine)

@@ -100,6 +100,7 @@ def simulate_closed_loop(
     modes: Mapping[str, str] | None = None,
     options: SolverOptions | None = None,
     progress: Callable[[float], object] | None = None,
+    record_dt: float | None = None,
 ) -> ClosedLoopResult:
     """Run ``plant`` under ``controller`` sampled every ``dt`` seconds.
 
@@ -124,12 +125,20 @@ def simulate_closed_loop(
         Integrator settings.
     progress
         Called with the simulated time [s] about once per simulated second (progress bars).
+    record_dt
+        Output interval [s] if finer than ``dt`` (e.g. to resolve the crank-angle
+        engine's torque pulsation with a 10 Hz controller); it must divide ``dt``.
 
     Raises
     ------
     SimulationError
         If an input is set by nobody, or on integration failure.
     """
+    sub_steps = 1
+    if record_dt is not None:
+        sub_steps = round(dt / record_dt) if record_dt > 0 else 0
+        if sub_steps < 1 or abs(sub_steps * record_dt - dt) > 1e-9 * dt:
+            raise SimulationError(f"record_dt = {record_dt!r} s must divide dt = {dt!r} s")
     exogenous = {n: as_signal(n, v) for n, v in (inputs or {}).items()}
     unknown = sorted(set(exogenous) - set(plant.input_names))
     if unknown:
@@ -177,7 +186,14 @@ def simulate_closed_loop(
         sim.set_inputs(u)
         recorder.sample()
         if k < n_steps:
-            sim.advance(min((k + 1) * dt, t_final))
+            t_next = min((k + 1) * dt, t_final)
+            for j in range(1, sub_steps):
+                t_rec = t + j * dt / sub_steps
+                if t_rec >= t_next - 1e-12:
+                    break
+                sim.advance(t_rec)
+                recorder.sample()
+            sim.advance(t_next)
             if progress is not None and int(sim.t) != int(t):
                 progress(sim.t)
     wall = time.perf_counter() - wall0

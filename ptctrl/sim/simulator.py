@@ -212,11 +212,12 @@ class Simulator:
             z_guess if z_guess.shape == (tools.dae.z.numel(),) else np.zeros(tools.dae.z.numel())
         )
         z = np.array(tools.z_solver(guess, np.concatenate([x, self.u, self.p]))).ravel()
-        res = np.array(
-            ca.Function(
-                "r", [tools.dae.z, tools.dae.x, tools.dae.u, tools.dae.p], [tools.dae.alg_expr]
-            )(z, x, self.u, self.p)
-        ).ravel()
+        residual = tools.cache.get("alg_residual")
+        if residual is None:
+            dae = tools.dae
+            residual = ca.Function("r", [dae.z, dae.x, dae.u, dae.p], [dae.alg_expr])
+            tools.cache["alg_residual"] = residual
+        res = np.array(residual(z, x, self.u, self.p)).ravel()
         if not np.all(np.isfinite(z)) or np.max(np.abs(res), initial=0.0) > 1e-6:
             raise SimulationError(
                 f"no consistent algebraic solution at t = {self.t:.9g} s in mode "
