@@ -49,8 +49,12 @@ def test_lockup_gives_more_speed_at_the_same_throttle_and_a_jolt_at_engagement()
     after = (locked.t > ENGAGE_AT) & (locked.t < ENGAGE_AT + 2.0)
     before = (locked.t > ENGAGE_AT - 2.0) & (locked.t < ENGAGE_AT)
     assert np.max(locked["vehicle.a"][after]) > 3 * np.max(np.abs(locked["vehicle.a"][before]))
-    # locked: pump and turbine turn together
+    # locked: pump and turbine turn together, except briefly while an upshift's oncoming
+    # clutch pulls the turbine down harder than the lock-up clutch can hold (it slips)
+    shifts = [e.t for e in locked.events if e.path == "gearbox.gear" and e.t > ENGAGE_AT]
     late = locked.t > ENGAGE_AT + 3.0
+    for t_shift in shifts:
+        late &= (locked.t < t_shift) | (locked.t > t_shift + 0.5)
     np.testing.assert_allclose(
         locked["converter.w_p"][late], locked["converter.w_t"][late], rtol=1e-9
     )
