@@ -39,6 +39,7 @@ replaying a gear sequence on the nonlinear plant (:mod:`ptctrl.mpc.dp`).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -54,6 +55,7 @@ __all__ = [
     "EngineMap",
     "OperatingPoints",
     "QuasiStaticPowertrain",
+    "cached_model",
     "converter_map",
     "engine_map",
 ]
@@ -558,3 +560,30 @@ class QuasiStaticPowertrain:
         gear = np.arange(1, N_GEARS + 1)[None, :, None]
         locked = np.array([False, True])[None, None, :]
         return self.operating_points(v_mid, acc, gear, locked, grade)
+
+
+def cached_model(
+    params: Mapping[str, float] | None = None, *, torque_reserve: float = 0.05
+) -> QuasiStaticPowertrain:
+    """A :class:`QuasiStaticPowertrain` for these parameter values, built once per process.
+
+    Tabulating the engine and converter maps takes a few seconds; controllers built
+    repeatedly for the same parameters (a study's runs, the registry factories) share
+    one model, which is never modified after construction.
+
+    Parameters
+    ----------
+    params
+        Parameter values by path (defaults merged with these overrides).
+    torque_reserve
+        Fraction of the full-load torque kept in reserve [1].
+    """
+    key = tuple(sorted((str(k), float(v)) for k, v in dict(params or {}).items()))
+    return _cached_model(key, float(torque_reserve))
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_model(
+    key: tuple[tuple[str, float], ...], torque_reserve: float
+) -> QuasiStaticPowertrain:
+    return QuasiStaticPowertrain(dict(key), torque_reserve=torque_reserve)

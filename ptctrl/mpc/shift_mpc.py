@@ -1,8 +1,10 @@
 """Shift MPC: gear (1–4), lock-up and throttle chosen jointly over a preview of the cycle.
 
 The integer decision is solved **exactly** over the admissible sequences — every gear and
-lock-up sequence over the preview with at most ``max_shifts`` gear changes (default one) —
-by one of two methods:
+lock-up sequence over the preview with at most ``max_shifts`` gear changes (default two:
+over a 30 s preview a launch needs two upshifts, and with one the planner holds a low
+gear it would leave within the preview; on UDDS that cost 3 % fuel) — by one of two
+methods:
 
 ``"quasi-static"`` (default)
     The quasi-static model (:class:`~ptctrl.mpc.quasi_static.QuasiStaticPowertrain`, the
@@ -19,13 +21,16 @@ by one of two methods:
     The throttle-MPC problem itself is solved (one RTI step, warm-started from the
     shifted previous solution) for each gear sequence of its 2 s horizon with at most one
     shift (stay, or ±1 gear now or at mid-horizon, kinematically admissible ones only);
-    the candidate with the least NLP cost plus shift penalty wins. The lock-up follows the
-    quasi-static plan.
+    the candidate with the least NLP cost plus shift penalty wins, and its solution sets
+    the pedals (no second solve) when the gear it assumed is applied. The lock-up follows
+    the quasi-static plan.
 
 ``ptctrl study run mpc-cycles`` measures both (solve time, fuel, tracking). Failures never
 crash the run: a failed solve applies the previous plan shifted by one sample, then the
 baseline driver's pedals; a gear plan without a feasible sequence falls back to the
-Table 3.3 schedule; each is counted in ``Action.info["fallbacks"]``.
+Table 3.3 schedule; each is counted in ``Action.info["fallbacks"]``. The lock-up clutch
+is engaged by slip control on the converter model (:class:`~ptctrl.mpc.dp.LockupCommand`
+with the quasi-static model's converter characteristic).
 """
 
 from __future__ import annotations
@@ -53,7 +58,7 @@ from ptctrl.mpc.dp import (
 )
 from ptctrl.mpc.estimation import FullStateFeedback
 from ptctrl.mpc.problem import MpcProblem
-from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain
+from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain, cached_model
 from ptctrl.mpc.solvers import MpcSolver, SolveResult, make_solver
 from ptctrl.mpc.transcription import Transcription, transcribe
 from ptctrl.sim.closed_loop import Action
@@ -111,7 +116,7 @@ class ShiftMpcSettings:
     """
 
     horizon_s: float = 30.0
-    max_shifts: int = 1
+    max_shifts: int = 2
     gear_method: str = "quasi-static"
     throttle: str = "mpc"
     costs: DpSettings = field(default_factory=DpSettings)
@@ -162,7 +167,7 @@ def plan_gears(
     locked: bool,
     costs: DpSettings,
     *,
-    max_shifts: int = 1,
+    max_shifts: int = 2,
     shift_now: bool = True,
     grade: float = 0.0,
 ) -> GearPlan:
@@ -232,9 +237,11 @@ class ShiftMpc:
     grade
         Road grade [rad] (constant), previewed.
     model
-        Quasi-static model (default built from ``params``; reuse across runs).
+        Quasi-static model (default: :func:`~ptctrl.mpc.quasi_static.cached_model` of
+        ``params``, built once per process).
     calibration, driver_gains, lockup
-        ECU, the fallback driver's gains, the lock-up command.
+        ECU, the fallback driver's gains, the lock-up command (default: slip control
+        with the quasi-static model's converter characteristic).
     replay
         A DP optimum whose gears and lock-up are replayed instead of planned (the throttle
         MPC then runs on the optimal gears: a like-for-like reference for the planner).
@@ -265,14 +272,14 @@ class ShiftMpc:
         self.problem = problem or MpcProblem().with_weights(**WEIGHTS)
         self._params = dict(default_parameters(overrides=dict(params or {})))
         self.grade = float(grade)
-        self.qs = model or QuasiStaticPowertrain(
+        self.qs = model or cached_model(
             self._params, torque_reserve=self.settings.costs.torque_reserve
         )
         self.calibration = calibration or EngineCalibration()
         mass, road = road_load(self._params)
         self.driver = Driver(cycle, mass, road, driver_gains or DriverGains())
         self.schedule = ShiftSchedule()
-        self.lockup = lockup or LockupCommand()
+        self.lockup = lockup or LockupCommand(converter=self.qs.converter)
         self.replay = replay
         self._gears = [gear_parameters(self._params, g) for g in range(1, N_GEARS + 1)]
         self._variants: dict[str, _Variant] = {}
@@ -300,6 +307,7 @@ class ShiftMpc:
         self._v_prev: float | None = None
         self.fallbacks = {"plan": 0, "driver": 0, "gear": 0}
         self.gear_plan: GearPlan | None = None
+        self._nlp_best: tuple[str, int, SolveResult, np.ndarray] | None = None
 
     def step(self, t: float, y: Mapping[str, float]) -> Action:
         t0 = time.perf_counter()
@@ -378,7 +386,10 @@ class ShiftMpc:
 
     def _nlp_gear(self, t: float, y: Mapping[str, float], info: dict[str, Any]) -> int:
         """Least-cost admissible gear sequence of the throttle-MPC horizon (one RTI step
-        per candidate from the same warm start)."""
+        per candidate from the same warm start). The winner's solution is kept for the
+        pedals: :meth:`_throttle` applies it when the lock-up variant and the stage-0 gear
+        it assumed are the ones applied (a shift may wait for the lock-up to open)."""
+        self._nlp_best = None
         if t - self._shift_t < self.settings.min_dwell_s:
             return self.gear
         var = self._variant("locked" if self.lockup.state == "locked" else "open")
@@ -416,6 +427,7 @@ class ShiftMpc:
             )
             if cost < best_cost:
                 best, best_cost = (g if k == 0 else self.gear), cost
+                self._nlp_best = (var.model.variant, int(gears[0]), res, P)
         info["nlp_candidates"] = len(candidates)
         info["nlp_time_s"] = time.perf_counter() - t0
         return best
@@ -483,6 +495,11 @@ class ShiftMpc:
     ) -> tuple[float, float]:
         name = "locked" if self.lockup.state == "locked" else "open"
         var = self._variant(name)
+        best = self._nlp_best
+        if best is not None and best[:2] == (name, self.gear):  # the nlp winner, as applied
+            _, _, res, P = best
+            info.update(mode="mpc", variant=name, success=res.success, status=res.status)
+            return self._apply(t, var, res, P, driver_pedals, info)
         tr, N = var.tr, self.problem.horizon
         X0 = self._X0(var, y)
         P = self._stage_parameters(y, self._planned_stage_gears(N), self._v_ref(t, N))
@@ -558,7 +575,10 @@ def from_context(ctx: Any) -> ShiftMpc:
     if changes:
         problem = replace(problem, **changes)
     problem = problem.with_weights(**{**WEIGHTS, **dict(opts.get("weights", {}))})
-    return ShiftMpc(ctx.cycle, settings, problem, params=dict(ctx.params), grade=ctx.grade)
+    model = cached_model(ctx.params, torque_reserve=settings.costs.torque_reserve)
+    return ShiftMpc(
+        ctx.cycle, settings, problem, params=dict(ctx.params), grade=ctx.grade, model=model
+    )
 
 
 def dp_replay_from_context(ctx: Any) -> ShiftMpc:

@@ -18,7 +18,7 @@ from ptctrl.mpc.dp import (
     sequence_fuel,
     transition_costs,
 )
-from ptctrl.mpc.quasi_static import QuasiStaticPowertrain
+from ptctrl.mpc.quasi_static import QuasiStaticPowertrain, cached_model
 
 
 @pytest.fixture(scope="module")
@@ -171,3 +171,64 @@ def test_lockup_command_engages_softly_and_releases():
     assert cmd.command(1.0, False, y_locked, modes) == 0.0
     assert modes == {"converter.lockup": "open"}
     assert not cmd.engaged
+
+
+def _engage_on_a_bench(cmd: LockupCommand, model: QuasiStaticPowertrain) -> dict[str, object]:
+    """Engine side of the converter (inertia ``cmd.inertia``, constant brake torque) against
+    a turbine accelerating at a constant rate; the fluid path is the steady converter
+    characteristic, the clutch the commanded capacity (sampled every 0.1 s, zero-order
+    hold), integrated at 1 ms until the slip crosses zero (the clutch locks)."""
+    T_e, alpha, J, h, dt = 100.0, 30.0, cmd.inertia, 1e-3, 0.1  # N·m, rad/s², kg·m², s, s
+    w_e, w_t0 = 190.0, 80.0  # rad/s
+    modes: dict[str, str] = {}
+    slip, rate = [], []
+    for k in range(40):
+        tk = k * dt
+        y = {"engine.w": w_e, "converter.w_t": w_t0 + alpha * tk, "engine.torque_brake": T_e}
+        cap = cmd.command(tk, True, y, modes)
+        engaged = modes.get("converter.lockup") == "slip_forward"
+        for i in range(round(dt / h)):
+            w_t = w_t0 + alpha * (tk + i * h)
+            tau_p = float(model.converter.torques(w_e, w_t)[0])
+            dw_e = (T_e - tau_p - (cap if engaged else 0.0)) / J
+            slip.append(w_e - w_t)
+            rate.append(dw_e - alpha)
+            if engaged and slip[-1] + rate[-1] * h <= 0.0:
+                return {"t_lock": tk + i * h, "slip": np.array(slip), "rate": np.array(rate)}
+            w_e += dw_e * h
+    return {"t_lock": None, "slip": np.array(slip), "rate": np.array(rate)}
+
+
+def test_lockup_slip_control_with_the_converter_model_locks_without_a_torque_step(model):
+    cmd = LockupCommand(converter=model.converter)
+    run = _engage_on_a_bench(cmd, model)
+    assert run["t_lock"] is not None
+    assert run["t_lock"] < 2.0  # well before the 3 s timeout
+    slip, rate = run["slip"], run["rate"]
+    # after the fade-in the slip closes at the planned rate (capped here): exactly at the
+    # samples, where the feed-forward inverts the engine balance; in between the pump
+    # torque falls with the slip while the capacity is held, so the rate drifts a little
+    k = np.arange(slip.size)
+    capped = (slip > 1.2 * cmd.slip_time_s * cmd.slip_rate_max) & (k >= 300)
+    planned = cmd.slip_rate_max + cmd.slip_rate_min
+    assert np.allclose(rate[capped & (k % 100 == 0)], -planned, rtol=1e-3)
+    assert np.mean(rate[capped]) == pytest.approx(-planned, rel=0.1)
+    # the slip never reverses, and it locks with the engine decelerating relative to the
+    # turbine by about model_hold_margin / J: a torque step of ~10 N·m, not the engine's
+    # momentum dumped into the driveline
+    assert np.all(np.diff(slip[300:]) < 0)
+    step = cmd.inertia * abs(rate[-1])  # N·m
+    assert step < 1.5 * cmd.model_hold_margin
+    # the feed-forward without the fluid path's pump torque slams the clutch shut
+    crude = _engage_on_a_bench(LockupCommand(), model)
+    assert crude["t_lock"] is not None
+    assert cmd.inertia * abs(crude["rate"][-1]) > 10 * step
+
+
+def test_the_quasi_static_model_is_built_once_per_parameter_set():
+    a = cached_model({"vehicle.m": 1500.0})
+    assert cached_model({"vehicle.m": 1500.0}) is a
+    assert a.mass == 1500.0
+    b = cached_model({"vehicle.m": 1500.0}, torque_reserve=0.1)
+    assert b is not a
+    assert b.torque_reserve == 0.1

@@ -22,10 +22,11 @@ def model() -> QuasiStaticPowertrain:
     return QuasiStaticPowertrain()
 
 
-def test_plan_is_the_best_sequence_with_at_most_one_shift(model):
+@pytest.mark.parametrize("max_shifts", [1, 2])
+def test_plan_is_the_best_sequence_with_at_most_max_shifts(model, max_shifts):
     costs = DpSettings()
     speeds = np.array([8.0, 9.5, 11.0, 12.0, 12.5])  # [m/s], 1 s apart
-    plan = plan_gears(model, speeds, gear=2, locked=False, costs=costs, max_shifts=1)
+    plan = plan_gears(model, speeds, gear=2, locked=False, costs=costs, max_shifts=max_shifts)
     op = model.stage_table(speeds, costs.dt)
     H = speeds.size - 1
     stage = (op.fuel_rate * costs.dt * 1e3).reshape(H, N_STATES)
@@ -34,7 +35,7 @@ def test_plan_is_the_best_sequence_with_at_most_one_shift(model):
     best = np.inf
     for seq in itertools.product(range(N_STATES), repeat=H):
         gears = [2, *(s // 2 + 1 for s in seq)]
-        if sum(a != b for a, b in itertools.pairwise(gears)) > 1:
+        if sum(a != b for a, b in itertools.pairwise(gears)) > max_shifts:
             continue
         prev, cost = 2 * (2 - 1), 0.0
         for k, s in enumerate(seq):
@@ -42,7 +43,17 @@ def test_plan_is_the_best_sequence_with_at_most_one_shift(model):
             prev = s
         best = min(best, cost)
     assert plan.cost == pytest.approx(best, rel=1e-12)
-    assert np.count_nonzero(np.diff(np.r_[2, plan.gear])) <= 1
+    assert np.count_nonzero(np.diff(np.r_[2, plan.gear])) <= max_shifts
+
+
+def test_more_admissible_shifts_never_cost_more(model):
+    # a launch to 60 km/h over 30 s: the optimum wants several upshifts
+    speeds = np.linspace(2.0, 60 / 3.6, 31)
+    costs = [
+        plan_gears(model, speeds, 1, False, DpSettings(), max_shifts=m).cost for m in (0, 1, 2, 3)
+    ]
+    assert np.all(np.diff(costs) <= 1e-9)
+    assert costs[2] < costs[1] < costs[0]  # the second shift is worth something here
 
 
 def test_plan_keeps_the_gear_during_the_dwell(model):
@@ -56,9 +67,13 @@ def test_shift_mpc_drives_60_s_of_udds_with_no_more_shifts_than_the_baseline(mod
     params = default_parameters()
     baseline = run_cycle(cycle, params=params, dt=0.1)
     ctrl = ShiftMpc(cycle, params=params, model=model)
+    assert ctrl.lockup.converter is model.converter  # model-based slip control
     run = run_cycle(cycle, params=params, controller=ctrl, dt=0.1)
     assert run.kpis.shifts <= baseline.kpis.shifts
     assert run.kpis.speed_rms_error_kmh < 1.0
+    # smoother (slip-controlled lock-up, fewer shifts) and cheaper (earlier lock-up)
+    assert run.kpis.jerk_rms_m_s3 < baseline.kpis.jerk_rms_m_s3
+    assert run.kpis.fuel_g < baseline.kpis.fuel_g
     infos = [a.info for a in run.run.actions]
     assert all("solve_time_s" in i for i in infos)
     assert any(i.get("mode") == "mpc" for i in infos)
@@ -94,4 +109,20 @@ def test_a_gear_plan_failure_uses_the_schedule_and_is_counted(model, monkeypatch
     ctrl = ShiftMpc(cycle, ShiftMpcSettings(throttle="driver"), model=model)
     run = run_cycle(cycle, controller=ctrl, dt=0.1)
     assert ctrl.fallbacks["gear"] == len(run.run.actions)
+    assert run.kpis.speed_max_error_kmh < 5.0
+
+
+def test_nlp_method_reuses_the_winning_solve_for_the_pedals(model):
+    cycle = DriveCycle.from_arrays("ramp", [0.0, 0.5, 8.0, 12.0], [0.0, 0.0, 15.0, 15.0])
+    ctrl = ShiftMpc(cycle, ShiftMpcSettings(gear_method="nlp"), model=model)
+    run = run_cycle(cycle, controller=ctrl, dt=0.1)
+    infos = [a.info for a in run.run.actions]
+    solved = [i for i in infos if i.get("nlp_candidates", 0) > 1]
+    assert solved, "the NLP enumeration never compared gear sequences"
+    # where the winner assumed the applied gear and lock-up, its solve set the pedals
+    # (no second solve); elsewhere the throttle MPC solved with the planned gears
+    reused = [i for i in solved if i.get("mode") == "mpc" and "mpc_solve_time_s" not in i]
+    assert reused
+    assert all(i["success"] for i in reused)
+    assert sum(ctrl.fallbacks.values()) == 0
     assert run.kpis.speed_max_error_kmh < 5.0
