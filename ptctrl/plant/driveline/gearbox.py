@@ -58,12 +58,12 @@ class AutomaticGearbox(Component):
         "rad/s", default=1.0, positive=True, doc="speed below which the direction is kept"
     )
     # Output-side torque of the oncoming clutch. An upshift completes only if it exceeds
-    # ratio × turbine torque: at WOT in 2nd that is ~1.6 × 250 N·m, so 250 N·m left the
-    # WOT launch slipping from the 1-2 shift to 4th gear; 500 N·m completes every WOT
-    # shift in ~0.3 s and leaves part-load cycle KPIs unchanged (UDDS, WLTC fuel to 1e-3).
+    # ratio × turbine torque: at WOT in 2nd up to 1.6 × (stall ratio 2 × ~200 N·m) ≈ 650
+    # N·m, so 250 N·m left a WOT launch slipping from the 1-2 shift to 4th gear; 800 N·m
+    # completes every WOT shift of both engines and leaves part-load cycle KPIs unchanged.
     shift_capacity = Parameter(
         "N*m",
-        default=500.0,
+        default=800.0,
         positive=True,
         doc="torque of the slipping oncoming clutch during a shift (output side)",
     )
