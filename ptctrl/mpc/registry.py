@@ -85,6 +85,7 @@ CONTROLLERS: dict[str, Callable[[ControllerContext], Controller] | str] = {
     "throttle-mpc": "ptctrl.mpc.throttle_mpc:from_context",
     "shift-mpc": "ptctrl.mpc.shift_mpc:from_context",
     "dp": "ptctrl.mpc.dp:from_context",
+    "dp-mpc": "ptctrl.mpc.shift_mpc:dp_replay_from_context",
 }
 
 

@@ -24,6 +24,7 @@ def _catalogue() -> tuple[Study, ...]:
         engine_maps,
         engine_sensitivity,
         lockup,
+        mpc_cycles,
         multi_cycle_spark,
         powertrain_launch,
         tc_dyno,
@@ -43,6 +44,7 @@ def _catalogue() -> tuple[Study, ...]:
         wiebe_identification.STUDY,
         engine_sensitivity.STUDY,
         multi_cycle_spark.STUDY,
+        mpc_cycles.STUDY,
     )
 
 

@@ -1,15 +1,20 @@
 """Study ``mpc-cycles``: baseline vs throttle MPC vs shift MPC vs the DP optimum on cycles.
 
 Every controller drives the same mean-value plant from the same standstill on UDDS, HWFET
-and WLTC (``--quick``: their first 120 s) at a 0.1 s sample period. The table has fuel (g,
-L/100 km), speed RMS and max error, jerk RMS, shifts, time in each gear, the per-step
+and WLTC at a 0.1 s sample period (``--quick``: the first :data:`QUICK_SECONDS` of each,
+a smoke test of the pipeline whose numbers are not the acceptance). The table has fuel
+(g, L/100 km), speed RMS and max error, jerk RMS, shifts, time in each gear, the per-step
 solve time p50/p95/p99/max, fallbacks and the real-time factor; the DP rows add the
-quasi-static fuel of the optimum and its error against the closed-loop replay. A second
-table compares the shift MPC's two methods for the integer decision (quasi-static
-enumeration vs one RTI solve per gear sequence) on a UDDS segment. The acceptance of
-issue 8 (shift MPC ≥ 3 % less fuel than the baseline on UDDS and WLTC, speed RMS error
-≤ 1 km/h, lower jerk RMS, no more shifts, within 3 % of the DP optimum) is evaluated from
-the measured numbers, never assumed.
+quasi-static fuel of the optimum and its error against the closed-loop replay. Two DP
+references are reported: ``dp`` replays the optimal gears and lock-up with the baseline
+driver's pedals, ``dp-mpc`` with the shift MPC's own throttle MPC — the like-for-like
+reference for the shift MPC's gear planner (same pedals, same lock-up command, only the
+gear and lock-up decisions differ). A second table compares the shift MPC's two methods
+for the integer decision (quasi-static enumeration vs one RTI solve per gear sequence) on
+a UDDS segment. The acceptance of issue 8 (shift MPC ≥ 3 % less fuel than the baseline on
+UDDS and WLTC, speed RMS error ≤ 1 km/h, lower jerk RMS, no more shifts, within 3 % of the
+DP optimum, step time p99 below the sample period and p50 ≤ 10 ms) is evaluated from the
+measured numbers, never assumed, against both DP references, and printed.
 """
 
 from __future__ import annotations
@@ -21,12 +26,28 @@ from typing import Any
 import numpy as np
 
 from ptctrl.cycles import DriveCycle, load_cycle
+from ptctrl.errors import PtctrlError
 from ptctrl.study.base import Study, StudyContext, StudyOutput
 
-__all__ = ["CONTROLLERS", "CYCLES", "STUDY", "acceptance", "plan_figure", "run_row"]
+__all__ = [
+    "CONTROLLERS",
+    "CYCLES",
+    "QUICK_SECONDS",
+    "STUDY",
+    "acceptance",
+    "acceptance_table",
+    "plan_figure",
+    "run_row",
+]
 
 #: Cycles of the study.
 CYCLES = ("udds", "hwfet", "wltc")
+#: Cycles on which issue 8's acceptance is required (HWFET is reported for information).
+ACCEPTANCE_CYCLES = ("udds", "wltc")
+#: Length of the segment of each cycle in quick mode [s] (a launch on each).
+QUICK_SECONDS = 30.0
+#: Sample period of every controller [s].
+DT = 0.1
 #: Controllers (registry names) in table order; throttle-mpc is skipped if not registered.
 #: ``dp`` replays the DP optimum with the baseline driver's pedals, ``dp-mpc`` with the
 #: shift MPC's throttle MPC (the same pedals as the shift MPC: a like-for-like reference
@@ -62,19 +83,6 @@ _COLUMNS = (
 )
 
 
-def _ensure_registered() -> None:
-    from ptctrl.mpc import dp, shift_mpc
-    from ptctrl.mpc.registry import CONTROLLERS as known
-    from ptctrl.mpc.registry import register_controller
-
-    if "shift-mpc" not in known:
-        register_controller("shift-mpc", shift_mpc.from_context)
-    if "dp" not in known:
-        register_controller("dp", dp.from_context)
-    if "dp-mpc" not in known:
-        register_controller("dp-mpc", shift_mpc.dp_replay_from_context)
-
-
 def run_row(
     controller: str,
     cycle: DriveCycle,
@@ -84,7 +92,7 @@ def run_row(
     """Run one controller on one cycle: ``(table row, ClosedLoopRun)``."""
     from ptctrl.mpc.runner import run_closed_loop
 
-    run = run_closed_loop(controller, cycle, params=params, dt=0.1, options=dict(options or {}))
+    run = run_closed_loop(controller, cycle, params=params, dt=DT, options=dict(options or {}))
     k = run.kpis
     row: dict[str, Any] = {
         "cycle": cycle.name,
@@ -110,12 +118,27 @@ def run_row(
     return row, run
 
 
+def _failed_row(controller: str, cycle: DriveCycle, exc: Exception) -> dict[str, Any]:
+    """A table row for a run that raised: every KPI NaN, the error kept."""
+    row: dict[str, Any] = {c: float("nan") for c in _COLUMNS}
+    row.update(cycle=cycle.name, controller=controller, time_in_gear_s={})
+    row["error"] = f"{type(exc).__name__}: {exc}"[:500]
+    return row
+
+
 def acceptance(rows: list[dict[str, Any]], cycle: str) -> dict[str, Any]:
-    """Issue 8's shift-MPC acceptance on ``cycle`` from the table rows."""
+    """Issue 8's shift-MPC acceptance on ``cycle`` from the table rows.
+
+    Fuel is compared in L/100 km (the runs' distances differ by their tracking errors);
+    the gap to each DP reference is ``shift MPC / reference − 1`` [%] (negative: the
+    shift MPC used less fuel than the replayed optimum).
+    """
     by = {r["controller"]: r for r in rows if r["cycle"] == cycle}
     base, mpc = by.get("baseline"), by.get("shift-mpc")
     if base is None or mpc is None:
         return {}
+    if "error" in base or "error" in mpc:
+        return {"run_failed": False}
     saving = 100 * (1 - mpc["fuel_l_per_100km"] / base["fuel_l_per_100km"])
     out: dict[str, Any] = {
         "fuel_saving_pct": saving,
@@ -123,13 +146,62 @@ def acceptance(rows: list[dict[str, Any]], cycle: str) -> dict[str, Any]:
         "speed_rms_le_1kmh": mpc["speed_rms_error_kmh"] <= 1.0,
         "lower_jerk": mpc["jerk_rms_m_s3"] < base["jerk_rms_m_s3"],
         "no_more_shifts": mpc["shifts"] <= base["shifts"],
+        "solve_p99_below_dt": mpc["solve_p99_ms"] < 1e3 * DT,
+        "solve_p50_le_10ms": mpc["solve_p50_ms"] <= 10.0,
     }
     for name in ("dp", "dp-mpc"):
         if name in by:
             gap = 100 * (mpc["fuel_l_per_100km"] / by[name]["fuel_l_per_100km"] - 1)
             out[f"above_{name}_pct"] = gap
-            out[f"within_3pct_of_{name}"] = gap <= 3.0
+            out[f"within_3pct_of_{name}"] = bool(gap <= 3.0)  # NaN (failed run): False
     return out
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "NOT met"
+
+
+def acceptance_table(rows: list[dict[str, Any]], cycles: list[str]) -> str:
+    """Markdown table of the acceptance points per cycle: the measured value against
+    the threshold and whether it holds."""
+    by = {(r["cycle"], r["controller"]): r for r in rows}
+    lines = [
+        "| cycle | point | shift MPC | reference | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    for cyc in cycles:
+        a = acceptance(rows, cyc)
+        if not a:
+            continue
+        if "run_failed" in a:
+            lines.append(f"| {cyc} | closed-loop runs complete | failed | — | NOT met |")
+            continue
+        base, mpc = by[(cyc, "baseline")], by[(cyc, "shift-mpc")]
+        points = [
+            ("fuel saving ≥ 3 %", f"{a['fuel_saving_pct']:.1f} %",
+             f"baseline {base['fuel_l_per_100km']:.2f} L/100 km", a["fuel_saving_ge_3pct"]),
+            ("speed RMS ≤ 1 km/h", f"{mpc['speed_rms_error_kmh']:.3f} km/h", "1 km/h",
+             a["speed_rms_le_1kmh"]),
+            ("lower jerk RMS", f"{mpc['jerk_rms_m_s3']:.3f} m/s³",
+             f"baseline {base['jerk_rms_m_s3']:.3f} m/s³", a["lower_jerk"]),
+            ("no more shifts", str(mpc["shifts"]), f"baseline {base['shifts']}",
+             a["no_more_shifts"]),
+            ("step time p99 < dt", f"{mpc['solve_p99_ms']:.1f} ms", f"{1e3 * DT:g} ms",
+             a["solve_p99_below_dt"]),
+            ("step time p50 ≤ 10 ms", f"{mpc['solve_p50_ms']:.2f} ms", "10 ms",
+             a["solve_p50_le_10ms"]),
+        ]  # fmt: skip
+        for name in ("dp-mpc", "dp"):
+            if f"above_{name}_pct" in a:
+                ref = by[(cyc, name)]
+                points.append((
+                    f"within 3 % of {name}", f"{a[f'above_{name}_pct']:+.1f} %",
+                    f"{name} {ref['fuel_l_per_100km']:.2f} L/100 km",
+                    a[f"within_3pct_of_{name}"],
+                ))  # fmt: skip
+        for point, value, ref, ok in points:
+            lines.append(f"| {cyc} | {point} | {value} | {ref} | {_verdict(ok)} |")
+    return "\n".join(lines) + "\n"
 
 
 def _fmt(v: Any) -> str:
@@ -206,17 +278,20 @@ def _run(ctx: StudyContext) -> StudyOutput:
     from ptctrl.mpc.registry import CONTROLLERS as known
     from ptctrl.powertrain import default_parameters
 
-    _ensure_registered()
     params = default_parameters(overrides=dict(ctx.params))
-    duration = 120.0 if ctx.quick else None
-    cycles = [load_cycle(n) if duration is None else load_cycle(n).segment(0.0, duration)
-              for n in CYCLES]  # fmt: skip
+    full = [load_cycle(n) for n in CYCLES]
+    cycles = [c.segment(0.0, QUICK_SECONDS) for c in full] if ctx.quick else full
     names = [c for c in CONTROLLERS if c in known]
     rows: list[dict[str, Any]] = []
     files = []
     for cycle in cycles:
         for name in names:
-            row, run = run_row(name, cycle, params, OPTIONS.get(name))
+            try:
+                row, run = run_row(name, cycle, params, OPTIONS.get(name))
+            except PtctrlError as exc:  # recorded in the table and the summary, not fatal
+                rows.append(_failed_row(name, cycle, exc))
+                ctx.progress(f"{cycle.name} {name}: FAILED ({str(exc)[:200]})")
+                continue
             rows.append(row)
             ctx.progress(
                 f"{cycle.name} {name}: {row['fuel_g']:.1f} g, {row['fuel_l_per_100km']:.2f} "
@@ -224,7 +299,7 @@ def _run(ctx: StudyContext) -> StudyOutput:
                 f"{row['jerk_rms_m_s3']:.2f}, {row['shifts']} shifts, solve p50 "
                 f"{row['solve_p50_ms']:.2f} ms"
             )
-            if name in ("shift-mpc", "dp"):
+            if name in ("shift-mpc", "dp") and (not ctx.quick or cycle is cycles[0]):
                 tag = cycle.name.split("[")[0]
                 files.append(ctx.save_figure(run.plot(), f"{tag}_{name}.png"))
                 if name == "dp":
@@ -232,18 +307,31 @@ def _run(ctx: StudyContext) -> StudyOutput:
                     files.append(ctx.save_figure(fig, f"{tag}_dp_plan.png"))
     tags = [c.name for c in cycles]
     methods = []
-    segment = load_cycle("udds").segment(0.0, 60.0 if ctx.quick else 200.0)
+    segment = load_cycle("udds").segment(0.0, 25.0 if ctx.quick else 200.0)
     for label, opts in METHODS.items():
         row, _ = run_row("shift-mpc", segment, params, opts)
         row["method"] = label
         methods.append(row)
         ctx.progress(f"method {label}: solve p50 {row['solve_p50_ms']:.2f} ms, "
                      f"p99 {row['solve_p99_ms']:.2f} ms, {row['fuel_g']:.1f} g")  # fmt: skip
-    acc = {t.split("[")[0]: acceptance(rows, t) for t in tags if t.startswith(("udds", "wltc"))}
+    required = [t for t in tags if t.startswith(ACCEPTANCE_CYCLES)]
+    acc = {t.split("[")[0]: acceptance(rows, t) for t in tags}
+    for t, a in acc.items():
+        if a:
+            a["required"] = t in ACCEPTANCE_CYCLES
     method_cols = ("method", *(c for c in _COLUMNS if c not in ("cycle", "controller")))
+    acc_md = acceptance_table(rows, required + [t for t in tags if t not in required])
+    note = (
+        "Quick mode: short segments, a smoke test — these are not the acceptance numbers.\n\n"
+        if ctx.quick
+        else ""
+    )
     md = (
         "# mpc-cycles\n\n"
+        + note
         + _markdown(rows, _COLUMNS)
+        + "\n## Acceptance (issue 8; HWFET for information)\n\n"
+        + acc_md
         + "\n## Shift MPC: method of the integer decision\n\n"
         + _markdown(methods, method_cols)
     )
@@ -254,12 +342,17 @@ def _run(ctx: StudyContext) -> StudyOutput:
     files.append(ctx.save_figure(_bar_figure(rows, tags), "comparison.png"))
     summary = {"rows": rows, "methods": methods, "acceptance": acc, "quick": ctx.quick}
     files.append(ctx.save_json(summary, "summary.json"))
-    for cyc, a in acc.items():
+    kpi_cols = (
+        "cycle", "controller", "fuel_g", "fuel_l_per_100km", "speed_rms_error_kmh",
+        "jerk_rms_m_s3", "shifts", "solve_p50_ms", "solve_p99_ms",
+    )  # fmt: skip
+    ctx.progress("\n" + note + _markdown(rows, kpi_cols) + "\n" + acc_md)
+    for cyc in ACCEPTANCE_CYCLES:
+        a = acc.get(cyc) or next((v for k, v in acc.items() if k.startswith(cyc)), {})
         if a:
-            ctx.progress(
-                f"acceptance {cyc}: saving {a['fuel_saving_pct']:.1f} % "
-                f"({'met' if all(v for k, v in a.items() if isinstance(v, bool)) else 'not met'})"
-            )
+            ok = all(v for k, v in a.items() if isinstance(v, bool) and k != "required")
+            saving = a.get("fuel_saving_pct", float("nan"))
+            ctx.progress(f"acceptance {cyc}: saving {saving:.1f} % ({_verdict(ok)})")
     return StudyOutput(tuple(files), summary)
 
 
