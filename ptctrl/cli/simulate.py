@@ -30,7 +30,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--cycle", required=True, help="udds, hwfet, wltc, nedc or a CSV file (time_s,speed_kmh)"
     )
-    parser.add_argument("--engine", default="mvem", help="engine variant (default mvem)")
+    parser.add_argument(
+        "--engine",
+        default="mvem",
+        choices=("mvem", "multicycle"),
+        help="engine variant: mean-value or crank-angle multi-cycle (default mvem)",
+    )
     parser.add_argument("--start", type=float, default=None, help="segment start [s]")
     parser.add_argument("--duration", type=float, default=None, help="segment length [s]")
     parser.add_argument("--dt", type=float, default=0.1, help="controller period [s]")
@@ -59,10 +64,11 @@ def summary_json(kpis: object) -> dict[str, object]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from ptctrl.cli.progress import progress_bar
     from ptctrl.cycles import load_cycle
-    from ptctrl.powertrain import run_cycle
-    from ptctrl.sim import SolverOptions
+    from ptctrl.powertrain import run_cycle, solver_defaults
 
     cycle = load_cycle(args.cycle)
     if args.start is not None or args.duration is not None:
@@ -74,7 +80,7 @@ def _run(args: argparse.Namespace) -> int:
             params=parameter_overrides(args),
             engine=args.engine,
             dt=args.dt,
-            options=SolverOptions(rtol=1e-6, atol=1e-8, jit=True),
+            options=replace(solver_defaults(args.engine), jit=True),
             progress=update,
         )
     summary = summary_json(run.kpis)

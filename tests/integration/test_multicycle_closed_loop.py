@@ -45,3 +45,17 @@ def test_launch_segment_runs_without_fallbacks_and_tracks(controller):
     res = run.run.result
     assert np.all(res["engine.w"] < 6500 * RPM)  # never near the fuel cut-off
     assert res["vehicle.v"][-1] > 4.0  # the car launched
+
+
+def test_cli_simulates_a_drive_cycle_segment_with_the_multicycle_engine(capsys, tmp_path):
+    import json
+
+    from ptctrl.cli.main import main
+
+    argv = ["simulate", "--engine", "multicycle", "--cycle", "udds"]
+    argv += ["--start", "15", "--duration", "8", "--json", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    kpis = json.loads(capsys.readouterr().out)
+    assert kpis["speed_rms_error_kmh"] < 2.0
+    assert abs(kpis["energy_balance_residual"]) < 0.01
+    assert (tmp_path / "cycle.png").stat().st_size > 0
