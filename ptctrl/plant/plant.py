@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 
 import casadi as ca
@@ -62,6 +62,7 @@ class Plant:
         }
         self._kinetic_hessian: ca.Function | None = None
         self._projections: dict[tuple[int, bytes], np.ndarray] = {}
+        self._solver_caches: dict[Hashable, dict] = {}
 
     # -- modes -----------------------------------------------------------------------
     def default_modes(self) -> dict[str, str]:
@@ -147,6 +148,15 @@ class Plant:
                 raise ParameterError(f"{where}: parameter '{info.path}': {reason}")
             out[i] = value
         return out
+
+    def solver_cache(self, key: Hashable) -> dict:
+        """A dict kept with the plant for a solver's per-mode compiled functions.
+
+        Keyed by the solver's settings, so a later run with the same settings reuses
+        what an earlier one built (integrators, guard functions) instead of loading or
+        compiling them again.
+        """
+        return self._solver_caches.setdefault(key, {})
 
     # -- state mapping ---------------------------------------------------------------------
     def kinetic_metric(self, p: np.ndarray) -> np.ndarray:

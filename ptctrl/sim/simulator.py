@@ -125,7 +125,10 @@ class Simulator:
         self.plant = plant
         self.p = plant.parameter_vector(params)
         self.options = options or SolverOptions()
-        self._tools: dict[tuple[tuple[str, str], ...], _ModeTools] = {}
+        # shared by every simulator of this plant with the same settings
+        self._tools: dict[tuple[tuple[str, str], ...], _ModeTools] = plant.solver_cache(
+            ("simulator", self.options)
+        )
         self.t = 0.0
         self.modes: dict[str, str] = plant.default_modes()
         self.x = np.zeros(0)
