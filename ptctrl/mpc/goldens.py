@@ -45,7 +45,9 @@ TOLERANCES: dict[str, dict[str, float]] = {
     "fuel_g": {"abs": 0.05, "rel": 5e-3},
     "speed_rms_error_kmh": {"abs": 0.02, "rel": 0.03},
     "speed_max_error_kmh": {"abs": 0.1, "rel": 0.03},
-    "jerk_rms_m_s3": {"abs": 0.02, "rel": 0.03},
+    # a shift's slip phase lasts a few ms, so the 10 Hz jerk depends on where it falls
+    # between samples: changing only the integrator's step partition moved it by 5.4 %
+    "jerk_rms_m_s3": {"abs": 0.02, "rel": 0.08},
     "shifts": {"abs": 0.0, "rel": 0.0},
     "fallbacks": {"abs": 0.0, "rel": 0.0},
 }

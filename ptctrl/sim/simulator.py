@@ -28,6 +28,11 @@ __all__ = ["LOOKAHEAD", "Event", "Simulator", "SolverOptions"]
 #: A step reaches this multiple of the linearly extrapolated time to the next guard
 #: crossing (room for a guard whose rate grows, e.g. an accelerating crank).
 LOOKAHEAD = 1.5
+#: A predicted crossing further away than this [s] is first approached to within
+#: :data:`APPROACH_MARGIN` of it, so the crossing is then bracketed (and located by
+#: Newton) in a tiny interval instead of integrating the whole step again per iterate.
+APPROACH_MIN_S = 1e-4
+APPROACH_MARGIN = 1e-3
 
 
 @dataclass(frozen=True)
@@ -399,10 +404,11 @@ class Simulator:
     def advance(self, t_end: float) -> None:
         """Integrate to ``t_end`` with the current inputs, handling every event on the way.
 
-        Each step ends at ``t_end`` or shortly after the earliest guard crossing that the
-        guards' rates predict (:data:`LOOKAHEAD` times the linear extrapolation), so a
-        crossing is bracketed by a short interval rather than the whole remaining one —
-        what makes the crank-angle engine's twelve events per cycle cheap.
+        Each step ends at ``t_end`` or near the earliest guard crossing that the guards'
+        rates predict: a distant crossing is approached to just before it, a near one is
+        stepped over by :data:`LOOKAHEAD` times the prediction, so a crossing is bracketed
+        by a tiny interval rather than the whole remaining one — what makes the
+        crank-angle engine's twelve events per cycle cheap.
         """
         n_events = 0
         while self.t < t_end - 1e-15 * max(1.0, abs(t_end)):
@@ -435,14 +441,16 @@ class Simulator:
                 )
 
     def _predicted_step(self, tools: _ModeTools) -> float:
-        """Step to the earliest guard crossing the current rates predict (``inf`` if none)."""
+        """Step towards the earliest guard crossing the current rates predict (``inf`` if
+        none): just short of it when it is far, just beyond it when it is near."""
         if not tools.n_guards:
             return math.inf
         g, rate = self._guards_now(tools)
         falling = (rate < 0.0) & (g > 0.0)
         if not np.any(falling):
             return math.inf
-        return LOOKAHEAD * float(np.min(g[falling] / -rate[falling]))
+        h = float(np.min(g[falling] / -rate[falling]))
+        return h * (1.0 - APPROACH_MARGIN) if h > APPROACH_MIN_S else LOOKAHEAD * h
 
     def _crossings(self, tools: _ModeTools, obs_end: np.ndarray) -> list[int]:
         if not tools.dae.guard_info:
