@@ -35,7 +35,7 @@ def test_settled_idle_is_at_the_idle_target_with_the_car_held():
     }
 
 
-@pytest.mark.parametrize("controller", ["baseline", "throttle-mpc"])
+@pytest.mark.parametrize("controller", ["baseline", "throttle-mpc", "shift-mpc"])
 def test_launch_segment_runs_without_fallbacks_and_tracks(controller):
     cycle = load_cycle("udds").segment(15.0, 15.0)  # idle, then the first acceleration
     run = run_closed_loop(controller, cycle, plant="multicycle", dt=0.1)
