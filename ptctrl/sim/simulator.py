@@ -278,7 +278,7 @@ class Simulator:
         if tools.z_solver is not None:
             self.z = self._solve_z(tools, self.x, self.z)
         if self._violated(tools):
-            self._enter(self.full_state(), cause="input change", in_mode=True)
+            self._enter(None, cause="input change", in_mode=True)
 
     def command_modes(self, modes: Mapping[str, str], cause: str = "command") -> None:
         """Set commanded mode variables (e.g. a gear) at the current time."""
@@ -292,14 +292,15 @@ class Simulator:
         changed = {key for key, value in new.items() if value != self.modes[key]}
         self.modes = new
         self._apply_resets(x_full, changed, self.z)
-        self._enter(self.full_state(), cause=cause, in_mode=True)
+        self._enter(None, cause=cause, in_mode=True)
 
-    def _enter(self, x_full: np.ndarray, cause: str, *, in_mode: bool = False) -> None:
+    def _enter(self, x_full: np.ndarray | None, cause: str, *, in_mode: bool = False) -> None:
         """Project ``x_full`` into the current modes and iterate until consistent.
 
         ``in_mode``: ``self.x`` already belongs to the current modes (a guard was reached
-        or an input changed); it is kept bit for bit until a mode actually switches, since
-        even a round-off change of the state can move a guard back across zero.
+        or an input changed; ``x_full`` is then not needed); it is kept bit for bit until
+        a mode actually switches, since even a round-off change of the state can move a
+        guard back across zero.
         """
         visited: list[dict[str, str]] = []
         z_guess = self.z
@@ -310,21 +311,20 @@ class Simulator:
                 self.z = self._solve_z(tools, self.x, z_guess)
             in_mode = False
             self._obs = None
-            x_full = np.array(tools.dae.expand(self.x, self.p)).ravel()
             switches = self._violated(tools)
             if not switches:
                 return
+            x_full = np.array(tools.dae.expand(self.x, self.p)).ravel()
             visited.append(dict(self.modes))
             for key, target in switches.items():
                 self.events.append(Event(self.t, key, self.modes[key], target, cause))
                 self.modes[key] = target
             self._apply_resets(x_full, set(switches), z_guess)
-            x_full = self.full_state()
             in_mode = True
             if self.modes in visited:
                 raise SimulationError(
                     f"mode chattering at t = {self.t:.9g} s: no consistent combination among "
-                    f"{[*visited, dict(self.modes)]}; state {self.plant.state_dict(x_full)}"
+                    f"{[*visited, dict(self.modes)]}; state {self.state_dict()}"
                 )
         raise SimulationError(
             f"more than {self.options.max_event_iterations} mode switches at t = {self.t:.9g} s"
@@ -431,7 +431,7 @@ class Simulator:
             self._last_quadrature = q_s
             self.t, self.x, self.z = self.t + h_star, x_s, z_s
             self._obs = None
-            self._enter(self.full_state(), cause="guard", in_mode=True)
+            self._enter(None, cause="guard", in_mode=True)
             n_events += 1
             if n_events > self.options.max_events_per_advance:
                 raise SimulationError(
@@ -450,7 +450,13 @@ class Simulator:
         if not np.any(falling):
             return math.inf
         h = float(np.min(g[falling] / -rate[falling]))
-        return h * (1.0 - APPROACH_MARGIN) if h > APPROACH_MIN_S else LOOKAHEAD * h
+        if h > APPROACH_MIN_S:
+            return h * (1.0 - APPROACH_MARGIN)
+        # near: aim at g = -2·guard_tol, the middle of the band that counts as crossed, so
+        # an almost linear guard is located by this step alone
+        tol = self.options.guard_tol
+        aim = float(np.min((g[falling] + 2.0 * tol) / -rate[falling]))
+        return max(aim, LOOKAHEAD * h) if aim <= 0.0 else aim
 
     def _crossings(self, tools: _ModeTools, obs_end: np.ndarray) -> list[int]:
         if not tools.dae.guard_info:
