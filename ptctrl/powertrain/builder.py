@@ -104,14 +104,16 @@ def default_parameters(
 def solver_defaults(engine: str = "mvem") -> SolverOptions:
     """Integrator settings for runs of the powertrain with ``engine``.
 
-    rtol 1e-6 (what the KPIs tolerate). The crank-angle engine adds JIT-compiled
-    integrators (it visits many mode combinations, each loaded from the disk cache after
-    its first compilation) and Adams–Moulton: its fastest eigenvalues (~7e3 1/s) are
-    well inside Adams's stability region at the steps the combustion needs anyway, and
-    BDF's Newton iteration stalled on the burning cylinder.
+    rtol 1e-6 (what the KPIs tolerate). The crank-angle engine: rtol 1e-5 (on UDDS
+    15–75 s fuel moves by 2e-5 relative, speed RMS error not at all, energy residual
+    2e-6, against rtol 1e-6; 9 % faster), JIT-compiled integrators (it visits many mode
+    combinations, each loaded from the disk cache after its first compilation) and
+    Adams–Moulton: its fastest eigenvalues (~7e3 1/s) are well inside Adams's stability
+    region at the steps the combustion needs anyway, and BDF's Newton iteration stalled
+    on the burning cylinder.
     """
     if engine not in _PARAMETER_FILES:
         raise AssemblyError(f"unknown engine variant '{engine}'; known: {', '.join(ENGINES)}")
     if engine == "multicycle":
-        return SolverOptions(rtol=1e-6, atol=1e-8, jit=True, method="adams")
+        return SolverOptions(rtol=1e-5, atol=1e-7, jit=True, method="adams")
     return SolverOptions(rtol=1e-6, atol=1e-8)

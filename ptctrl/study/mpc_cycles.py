@@ -14,7 +14,10 @@ for the integer decision (quasi-static enumeration vs one RTI solve per gear seq
 a UDDS segment. The acceptance of issue 8 (shift MPC ≥ 3 % less fuel than the baseline on
 UDDS and WLTC, speed RMS error ≤ 1 km/h, lower jerk RMS, no more shifts, within 3 % of the
 DP optimum, step time p99 below the sample period and p50 ≤ 10 ms) is evaluated from the
-measured numbers, never assumed, against both DP references, and printed.
+measured numbers, never assumed, against both DP references, and printed. The full mode
+also runs the throttle and shift MPC on the multi-cycle plant (crank-angle engine) over
+the first :data:`MULTICYCLE_SECONDS` of UDDS — their models stay mean-value — and lists
+crashes and fallbacks (issue 8: none).
 """
 
 from __future__ import annotations
@@ -88,11 +91,14 @@ def run_row(
     cycle: DriveCycle,
     params: Mapping[str, float],
     options: Mapping[str, Any] | None = None,
+    plant: str = "mvem",
 ) -> tuple[dict[str, Any], Any]:
-    """Run one controller on one cycle: ``(table row, ClosedLoopRun)``."""
+    """Run one controller on one cycle (on ``plant``): ``(table row, ClosedLoopRun)``."""
     from ptctrl.mpc.runner import run_closed_loop
 
-    run = run_closed_loop(controller, cycle, params=params, dt=DT, options=dict(options or {}))
+    run = run_closed_loop(
+        controller, cycle, plant=plant, params=params, dt=DT, options=dict(options or {})
+    )
     k = run.kpis
     row: dict[str, Any] = {
         "cycle": cycle.name,
@@ -116,6 +122,35 @@ def run_row(
         row["dp_shifts_planned"] = plan.shifts
         row["dp_solve_s"] = plan.solve_time_s
     return row, run
+
+
+#: Length of the UDDS segment run on the multi-cycle plant in full mode [s].
+MULTICYCLE_SECONDS = 120.0
+
+
+def _multicycle_rows(ctx: StudyContext) -> list[dict[str, Any]]:
+    """Throttle and shift MPC on the crank-angle plant (their models stay mean-value;
+    the plant's engine is the multi-cycle one): zero crashes and fallbacks expected."""
+    from ptctrl.powertrain import default_parameters
+
+    params = default_parameters("multicycle", dict(ctx.params))
+    segment = load_cycle("udds").segment(0.0, MULTICYCLE_SECONDS)
+    out = []
+    for name in ("throttle-mpc", "shift-mpc"):
+        try:
+            row, _ = run_row(name, segment, params, OPTIONS.get(name), plant="multicycle")
+        except PtctrlError as exc:
+            out.append(_failed_row(name, segment, exc))
+            ctx.progress(f"multicycle {name}: FAILED ({str(exc)[:200]})")
+            continue
+        row["plant"] = "multicycle"
+        out.append(row)
+        ctx.progress(
+            f"multicycle {segment.name} {name}: {row['fuel_g']:.1f} g, RMS "
+            f"{row['speed_rms_error_kmh']:.2f} km/h, {row['fallbacks']} fallbacks, RTF "
+            f"{row['real_time_factor']:.2f}"
+        )
+    return out
 
 
 def _failed_row(controller: str, cycle: DriveCycle, exc: Exception) -> dict[str, Any]:
@@ -340,7 +375,20 @@ def _run(ctx: StudyContext) -> StudyOutput:
     _write_csv(ctx.path("table.csv"), rows, _COLUMNS)
     files.append(ctx.path("table.csv"))
     files.append(ctx.save_figure(_bar_figure(rows, tags), "comparison.png"))
-    summary = {"rows": rows, "methods": methods, "acceptance": acc, "quick": ctx.quick}
+    multicycle = [] if ctx.quick else _multicycle_rows(ctx)
+    if multicycle:
+        md += (
+            f"\n## On the multi-cycle (crank-angle engine) plant: UDDS 0-{MULTICYCLE_SECONDS:g} s"
+            "\n\n" + _markdown(multicycle, _COLUMNS)
+        )
+        ctx.path("table.md").write_text(md)
+    summary = {
+        "rows": rows,
+        "methods": methods,
+        "acceptance": acc,
+        "multicycle": multicycle,
+        "quick": ctx.quick,
+    }
     files.append(ctx.save_json(summary, "summary.json"))
     kpi_cols = (
         "cycle", "controller", "fuel_g", "fuel_l_per_100km", "speed_rms_error_kmh",
