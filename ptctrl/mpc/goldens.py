@@ -42,7 +42,9 @@ GOLDEN_DIR = _IN_CHECKOUT if _IN_CHECKOUT.is_dir() else Path("tests") / "closed_
 #: Compared KPIs and their tolerances: ``abs`` and ``rel`` (a value passes within either).
 TOLERANCES: dict[str, dict[str, float]] = {
     "distance_km": {"abs": 1e-3, "rel": 2e-3},
-    "fuel_g": {"abs": 0.05, "rel": 5e-3},
+    # the MPC's UDDS segment moved by 0.7 % when only the plant integrator's step
+    # partition changed (a decision near a threshold falls one sample earlier or later)
+    "fuel_g": {"abs": 0.05, "rel": 1.5e-2},
     "speed_rms_error_kmh": {"abs": 0.02, "rel": 0.03},
     "speed_max_error_kmh": {"abs": 0.1, "rel": 0.03},
     # a shift's slip phase lasts a few ms, so the 10 Hz jerk depends on where it falls

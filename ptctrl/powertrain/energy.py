@@ -19,8 +19,11 @@ def _integral(t: np.ndarray, y: np.ndarray) -> float:
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
 
 
-def energy_breakdown(res: SimulationResult) -> dict[str, float]:
+def energy_breakdown(res: SimulationResult, lhv: float | None = None) -> dict[str, float]:
     """Energy flows [J] of a powertrain run and the relative residual of their balance.
+
+    ``lhv`` [J/kg]: the fuel's lower heating value for the crank-angle engine (default
+    that of its parameter ``LHV``); the mean-value engine reports its fuel power itself.
 
     Keys: ``fuel``, ``indicated``, ``engine_friction``, ``engine_pumping``,
     ``engine_thermal`` (fuel minus indicated), ``converter_loss``, ``gear_loss``
@@ -37,10 +40,20 @@ def energy_breakdown(res: SimulationResult) -> dict[str, float]:
     w = res["engine.w"]
     indicated = _integral(t, res["engine.torque_indicated"] * w)
     friction = _integral(t, res["engine.torque_friction"] * w)
-    pumping = _integral(t, res["engine.torque_pumping"] * w)
     aero = _integral(t, res["vehicle.F_aero"] * res["vehicle.v"])
     rolling = _integral(t, res["vehicle.F_roll"] * res["vehicle.v"])
-    fuel = supplied.get("engine", 0.0)
+    if "engine.torque_pumping" in res.names:
+        # mean-value engine: it supplies the fuel's chemical power to the network
+        pumping = _integral(t, res["engine.torque_pumping"] * w)
+        fuel = supplied.get("engine", 0.0)
+    else:
+        # crank-angle engine: its gas torque is net of the pumping loops (pumping is part
+        # of the indicated work) and it supplies the gas work, so the fuel energy is the
+        # burnt fuel at the engine's default lower heating value
+        from ptctrl.plant.engine.cylinder.thermo import LHV_ISOOCTANE
+
+        pumping = 0.0
+        fuel = (lhv or LHV_ISOOCTANE) * _integral(t, res["engine.fuel_rate"])
     e = res.energy_by_component
     vehicle = res.energy_components.index("vehicle")
     kinetic = float(np.sum(e[-1, 0] - e[0, 0]))
