@@ -115,10 +115,5 @@ def solver_defaults(engine: str = "mvem") -> SolverOptions:
     if engine not in _PARAMETER_FILES:
         raise AssemblyError(f"unknown engine variant '{engine}'; known: {', '.join(ENGINES)}")
     if engine == "multicycle":
-        # events: guards within 1e-5 (rad for the crank-angle strokes: 6e-4 deg) and 1e-8 s
-        # (3e-6 rad at 3000 rpm) rather than 1e-8 and 1e-10 s: the located crossing then
-        # usually needs no Newton iterate (UDDS 20-26 s: 26 % less CPU, fuel within 2e-5)
-        return SolverOptions(
-            rtol=1e-5, atol=1e-7, jit=True, method="adams", guard_tol=1e-5, event_time_tol=1e-8
-        )
+        return SolverOptions(rtol=1e-5, atol=1e-7, jit=True, method="adams")
     return SolverOptions(rtol=1e-6, atol=1e-8)
