@@ -22,12 +22,12 @@ Run ``python benchmarks/run.py multicycle_powertrain [--quick]``.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from run import Figure
 
 from ptctrl.cycles import load_cycle
 from ptctrl.powertrain import build_powertrain, run_cycle, solver_defaults
-from ptctrl.sim import SolverOptions
 
 
 def run(quick: bool):
@@ -43,7 +43,7 @@ def run(quick: bool):
     yield Figure("multicycle_events_per_s", events / cycle.duration, "1/s")
     yield Figure("multicycle_speed_rms_error", k.speed_rms_error_kmh, "km/h")
     mvem_plant = build_powertrain("mvem")
-    jit = SolverOptions(**{**vars(solver_defaults("mvem")), "jit": True})
+    jit = replace(solver_defaults("mvem"), jit=True)
     run_cycle(cycle, plant=mvem_plant, options=jit)
     mvem = run_cycle(cycle, plant=mvem_plant, options=jit).kpis
     yield Figure("mvem_real_time_factor", mvem.real_time_factor, "x (warm)")

@@ -73,14 +73,10 @@ class ClosedLoopRun:
 
 def _model_parameters(engine: str, values: Mapping[str, float]) -> Mapping[str, float]:
     """What the controllers' (mean-value) models are built from: the plant's values, or
-    with another engine in the plant, the mean-value engine's calibration with the
-    plant's converter, driveline and vehicle values."""
-    from ptctrl.powertrain import default_parameters
+    with another engine in the plant, :func:`~ptctrl.powertrain.mean_value_parameters`."""
+    from ptctrl.powertrain import mean_value_parameters
 
-    if engine == "mvem":
-        return values
-    shared = {k: v for k, v in values.items() if not k.startswith("engine.")}
-    return default_parameters("mvem", shared)
+    return values if engine == "mvem" else mean_value_parameters(values)
 
 
 def run_closed_loop(

@@ -1,6 +1,12 @@
 """The assembled conventional powertrain and its drive-cycle runs."""
 
-from ptctrl.powertrain.builder import ENGINES, build_powertrain, default_parameters, solver_defaults
+from ptctrl.powertrain.builder import (
+    ENGINES,
+    build_powertrain,
+    default_parameters,
+    mean_value_parameters,
+    solver_defaults,
+)
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
 from ptctrl.powertrain.runs import CycleRun, baseline_controller, run_cycle, standstill_state
 
@@ -12,6 +18,7 @@ __all__ = [
     "build_powertrain",
     "cycle_kpis",
     "default_parameters",
+    "mean_value_parameters",
     "run_cycle",
     "solver_defaults",
     "standstill_state",

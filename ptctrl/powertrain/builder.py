@@ -18,7 +18,13 @@ from ptctrl.plant.library import IdealGear, Inertia, SpringDamper
 from ptctrl.plant.parameters import ParameterSet, load_parameters, packaged_parameter_file
 from ptctrl.sim import SolverOptions
 
-__all__ = ["ENGINES", "build_powertrain", "default_parameters", "solver_defaults"]
+__all__ = [
+    "ENGINES",
+    "build_powertrain",
+    "default_parameters",
+    "mean_value_parameters",
+    "solver_defaults",
+]
 
 #: Engine variants :func:`build_powertrain` knows.
 ENGINES = ("mvem", "multicycle")
@@ -99,6 +105,14 @@ def default_parameters(
     for name in _PARAMETER_FILES[engine]:
         merged = merged.merged(load_parameters(packaged_parameter_file(name)))
     return merged.with_overrides(dict(overrides or {})) if overrides else merged
+
+
+def mean_value_parameters(values: Mapping[str, float]) -> ParameterSet:
+    """The mean-value powertrain of the car described by ``values`` (either engine):
+    the mean-value engine's calibration with every converter, driveline and vehicle value
+    of ``values`` — what a mean-value model of a multi-cycle plant is built from."""
+    shared = {k: v for k, v in dict(values).items() if not k.startswith("engine.")}
+    return default_parameters("mvem", shared)
 
 
 def solver_defaults(engine: str = "mvem") -> SolverOptions:

@@ -137,12 +137,11 @@ def settled_idle_state(
     settle_s
         Settling time [s].
     """
-    from ptctrl.powertrain.builder import build_powertrain, default_parameters, solver_defaults
+    from ptctrl.powertrain.builder import build_powertrain, mean_value_parameters, solver_defaults
     from ptctrl.sim.simulator import Simulator
 
-    shared = {k: v for k, v in dict(params).items() if not k.startswith("engine.")}
     mvem = build_powertrain("mvem", lockup="converter.lockup_capacity" in plant.input_names)
-    x_mvem, _ = standstill_state(mvem, default_parameters("mvem", shared), grade=grade)
+    x_mvem, _ = standstill_state(mvem, mean_value_parameters(params), grade=grade)
     engine_states = ("engine.w", "engine.p_m", "engine.T_m", "engine.x_egr", "engine.p_exh")
     x0 = {
         k: v

@@ -23,11 +23,8 @@ from ptctrl.plant.dae import ModeDae
 from ptctrl.plant.plant import Plant
 from ptctrl.sim.compiled import compiled_integrator, compiler_available
 
-__all__ = ["LOOKAHEAD", "Event", "Simulator", "SolverOptions"]
+__all__ = ["Event", "Simulator", "SolverOptions"]
 
-#: A step reaches this multiple of the linearly extrapolated time to the next guard
-#: crossing (room for a guard whose rate grows, e.g. an accelerating crank).
-LOOKAHEAD = 1.5
 #: A predicted crossing further away than this [s] is first approached to within
 #: :data:`APPROACH_MARGIN` of it, so the crossing is then bracketed (and located by
 #: Newton) in a tiny interval instead of integrating the whole step again per iterate.
@@ -142,7 +139,6 @@ class Simulator:
         self.events: list[Event] = []
         #: (2, n_components): dissipated and supplied energy [J] since reset, exact
         self.energy_integral = np.zeros((2, 0))
-        self._last_quadrature = np.zeros((2, 0))
         self._obs: np.ndarray | None = None
         #: wall time spent compiling integrators (JIT cache misses) [s]
         self.compile_time_s = 0.0
@@ -371,11 +367,6 @@ class Simulator:
         return out
 
     # -- time stepping ---------------------------------------------------------------------
-    def _integrate(self, tools: _ModeTools, h: float) -> tuple[np.ndarray, np.ndarray]:
-        x1, z1, q = self._integrate_with_energy(tools, h)
-        self._last_quadrature = q
-        return x1, z1
-
     def _integrate_with_energy(
         self, tools: _ModeTools, h: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -406,7 +397,7 @@ class Simulator:
 
         Each step ends at ``t_end`` or near the earliest guard crossing that the guards'
         rates predict: a distant crossing is approached to just before it, a near one is
-        stepped over by :data:`LOOKAHEAD` times the prediction, so a crossing is bracketed
+        aimed at the middle of the band that counts as crossed, so a crossing is bracketed
         by a tiny interval rather than the whole remaining one — what makes the
         crank-angle engine's twelve events per cycle cheap.
         """
@@ -419,7 +410,6 @@ class Simulator:
             crossing = self._crossings(tools, obs_end)
             if not crossing:
                 self.energy_integral += q1
-                self._last_quadrature = q1
                 self.t, self.x, self.z = (t_end if H >= t_end - self.t else self.t + H), x1, z1
                 self._obs = obs_end
                 continue
@@ -428,7 +418,6 @@ class Simulator:
                 key=lambda hit: hit[0],
             )
             self.energy_integral += q_s
-            self._last_quadrature = q_s
             self.t, self.x, self.z = self.t + h_star, x_s, z_s
             self._obs = None
             self._enter(None, cause="guard", in_mode=True)
@@ -455,8 +444,7 @@ class Simulator:
         # near: aim at g = -2·guard_tol, the middle of the band that counts as crossed, so
         # an almost linear guard is located by this step alone
         tol = self.options.guard_tol
-        aim = float(np.min((g[falling] + 2.0 * tol) / -rate[falling]))
-        return max(aim, LOOKAHEAD * h) if aim <= 0.0 else aim
+        return float(np.min((g[falling] + 2.0 * tol) / -rate[falling]))
 
     def _crossings(self, tools: _ModeTools, obs_end: np.ndarray) -> list[int]:
         if not tools.dae.guard_info:
