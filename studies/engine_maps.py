@@ -12,27 +12,17 @@ writes.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
-from ptctrl.study.base import StudyContext
-from ptctrl.study.engine_maps import STUDY
+from ptctrl.study import script_main
 
 
 def main(argv: list[str] | None = None) -> int:
     """Parse ``--out`` and ``--quick`` and run the study; returns the exit code."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--out", type=Path, default=Path("out/engine-maps"), help="output folder (created)"
+    return script_main(
+        "engine-maps",
+        argv,
+        description=__doc__ or "",
+        quick_help="three speeds instead of five, shorter runs",
     )
-    parser.add_argument(
-        "--quick", action="store_true", help="three speeds instead of five, shorter runs"
-    )
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
-    output = STUDY.run(StudyContext(out=args.out, quick=args.quick))
-    print(f"wrote {len(output.files)} files to {args.out}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -11,25 +11,17 @@ also run by ``ptctrl study run launch-multicycle``); see the module for what it 
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
-from ptctrl.study.base import StudyContext
-from ptctrl.study.launch_multicycle import STUDY
+from ptctrl.study import script_main
 
 
 def main(argv: list[str] | None = None) -> int:
     """Parse ``--out`` and ``--quick`` and run the study; returns the exit code."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--out", type=Path, default=Path("out/launch-multicycle"), help="output folder (created)"
+    return script_main(
+        "launch-multicycle",
+        argv,
+        description=__doc__ or "",
+        quick_help="2.5 s launches instead of 20 s",
     )
-    parser.add_argument("--quick", action="store_true", help="2.5 s launches instead of 20 s")
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
-    output = STUDY.run(StudyContext(out=args.out, quick=args.quick))
-    print(f"wrote {len(output.files)} files to {args.out}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -11,23 +11,17 @@ writes.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
-from ptctrl.study import run_study
+from ptctrl.study import script_main
 
 
 def main(argv: list[str] | None = None) -> int:
     """Parse ``--out`` and ``--quick`` and run the study; returns the exit code."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--out", type=Path, default=Path("out/tc-sensitivity"), help="output folder (created)"
+    return script_main(
+        "tc-sensitivity",
+        argv,
+        description=__doc__ or "",
+        quick_help="fewer speed ratios, same outputs",
     )
-    parser.add_argument("--quick", action="store_true", help="fewer speed ratios, same outputs")
-    args = parser.parse_args(argv)
-    output = run_study("tc-sensitivity", args.out, quick=args.quick)
-    print(f"wrote {len(output.files)} files to {args.out}")
-    return 0
 
 
 if __name__ == "__main__":

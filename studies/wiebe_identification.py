@@ -12,25 +12,14 @@ what it writes.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
-from ptctrl.study.base import StudyContext
-from ptctrl.study.wiebe_identification import STUDY
+from ptctrl.study import script_main
 
 
 def main(argv: list[str] | None = None) -> int:
     """Parse ``--out`` and ``--quick`` and run the study; returns the exit code."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--out", type=Path, default=Path("out/wiebe-identification"), help="output folder (created)"
+    return script_main(
+        "wiebe-identification", argv, description=__doc__ or "", quick_help="coarser curves"
     )
-    parser.add_argument("--quick", action="store_true", help="coarser curves")
-    args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
-    output = STUDY.run(StudyContext(out=args.out, quick=args.quick))
-    print(f"wrote {len(output.files)} files to {args.out}")
-    return 0
 
 
 if __name__ == "__main__":

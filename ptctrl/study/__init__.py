@@ -13,7 +13,15 @@ from pathlib import Path
 from ptctrl.errors import PtctrlError
 from ptctrl.study.base import Study, StudyContext, StudyOutput
 
-__all__ = ["Study", "StudyContext", "StudyOutput", "all_studies", "get_study", "run_study"]
+__all__ = [
+    "Study",
+    "StudyContext",
+    "StudyOutput",
+    "all_studies",
+    "get_study",
+    "run_study",
+    "script_main",
+]
 
 
 def _catalogue() -> tuple[Study, ...]:
@@ -78,3 +86,22 @@ def run_study(
     out.mkdir(parents=True, exist_ok=True)
     context = StudyContext(out=out, quick=quick, params=dict(params or {}), progress=progress)
     return study.run(context)
+
+
+def script_main(
+    name: str, argv: list[str] | None = None, *, description: str, quick_help: str
+) -> int:
+    """Command line of a ``studies/`` wrapper script: ``--out DIR`` (default
+    ``out/NAME``) and ``--quick`` (``quick_help`` says what it shortens); runs the study
+    and returns the exit code."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=description.strip().splitlines()[0])
+    parser.add_argument(
+        "--out", type=Path, default=Path("out") / name, help="output folder (created)"
+    )
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    args = parser.parse_args(argv)
+    output = run_study(name, args.out, quick=args.quick)
+    print(f"wrote {len(output.files)} files to {args.out}")
+    return 0

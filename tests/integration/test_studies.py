@@ -25,3 +25,15 @@ def test_study_list_cli(capsys):
     assert main(["study", "list", "--json"]) == 0
     listed = json.loads(capsys.readouterr().out)
     assert [s["name"] for s in listed] == [s.name for s in all_studies()]
+
+
+def test_study_wrapper_command_line_writes_the_study(tmp_path, capsys):
+    from ptctrl.study import script_main
+
+    out = tmp_path / "tc"
+    code = script_main(
+        "tc-sensitivity", ["--out", str(out), "--quick"], description="d", quick_help="q"
+    )
+    assert code == 0
+    assert any(out.iterdir())
+    assert f"files to {out}" in capsys.readouterr().out
