@@ -43,6 +43,13 @@ class SolverOptions:
     guard_tol
         A guard within ``guard_tol`` of zero counts as on its boundary; its rate then
         decides whether the mode holds.
+    boundary_lookahead
+        Time [s] over which a guard on its boundary must be carried below ``-guard_tol`` by
+        its rate to count as violated now. A slower departure is left to the crossing
+        detection of the next step. Without it a grazing transition chatters: a clutch whose
+        transmitted torque reaches its capacity has zero relative acceleration at that
+        instant, so slip and stick both see a rate of round-off size and each one rejects
+        itself.
     event_time_tol
         Width [s] to which an event time is bracketed.
     max_event_iterations
@@ -66,6 +73,7 @@ class SolverOptions:
     rtol: float = 1e-8
     atol: float = 1e-10
     guard_tol: float = 1e-8
+    boundary_lookahead: float = 1e-6
     event_time_tol: float = 1e-10
     max_event_iterations: int = 20
     max_num_steps: int = 100_000
@@ -77,6 +85,10 @@ class SolverOptions:
         if self.method not in ("bdf", "adams"):
             raise SimulationError(
                 f"SolverOptions.method must be 'bdf' or 'adams', not {self.method!r}"
+            )
+        if not self.boundary_lookahead >= 0.0:
+            raise SimulationError(
+                f"SolverOptions.boundary_lookahead must be >= 0 s, not {self.boundary_lookahead!r}"
             )
 
 
@@ -360,9 +372,10 @@ class Simulator:
             return {}
         g, rate = self._guards_now(tools)
         tol = self.options.guard_tol
+        ahead = self.options.boundary_lookahead
         out: dict[str, str] = {}
         for i, (comp, mode, target) in enumerate(info):
-            if g[i] < -tol or (abs(g[i]) <= tol and rate[i] < -tol):
+            if g[i] < -tol or (abs(g[i]) <= tol and g[i] + rate[i] * ahead < -tol):
                 out.setdefault(f"{comp}.{mode}", target)
         return out
 

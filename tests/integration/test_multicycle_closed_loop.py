@@ -35,18 +35,10 @@ def test_settled_idle_is_at_the_idle_target_with_the_car_held():
     }
 
 
-SHIFT_MPC_CHATTERS = pytest.mark.xfail(
-    strict=True,
-    reason="the shift MPC's lock-up engagement makes the lock-up clutch chatter between stuck "
-    "and slipping at t = 8.3-8.9 s on this segment (the crank-angle engine's torque pulses "
-    "against a capacity near the transmitted torque); the plant stops with mode chattering",
-)
-
-
-@pytest.mark.parametrize(
-    "controller",
-    ["baseline", "throttle-mpc", pytest.param("shift-mpc", marks=SHIFT_MPC_CHATTERS)],
-)
+# the shift MPC engages the lock-up with a capacity just above the predicted pump torque,
+# which the engine's firing pulses cross: the clutch sticks and slips at zero relative
+# acceleration, the grazing case of SolverOptions.boundary_lookahead (it used to chatter)
+@pytest.mark.parametrize("controller", ["baseline", "throttle-mpc", "shift-mpc"])
 def test_launch_segment_runs_without_fallbacks_and_tracks(controller):
     cycle = load_cycle("udds").segment(15.0, 15.0)  # idle, then the first acceleration
     run = run_closed_loop(controller, cycle, plant="multicycle", dt=0.1)

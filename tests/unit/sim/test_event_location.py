@@ -5,7 +5,7 @@ import pytest
 
 from ptctrl.errors import SimulationError
 from ptctrl.plant import PlantBuilder
-from ptctrl.plant.library import FrictionClutch, Inertia, SpringDamper, TorqueSource
+from ptctrl.plant.library import Fixed, FrictionClutch, Inertia, SpringDamper, TorqueSource
 from ptctrl.sim import SolverOptions, simulate
 from ptctrl.sim.simulator import Simulator
 
@@ -84,3 +84,53 @@ def test_adams_and_bdf_agree_on_a_smooth_ode():
 def test_unknown_integration_method_is_named():
     with pytest.raises(SimulationError, match="method"):
         SolverOptions(method="rk45")
+
+
+# -- grazing: a stuck clutch whose torque reaches its capacity ------------------------------
+# T drives J1; the clutch couples J2, which a damper d holds back. Stuck, the clutch torque
+# T − J1·ẇ rises as the pair speeds up and reaches the capacity at w* with zero relative
+# acceleration: slipping forward from there, the slip grows from zero with zero slope.
+GRAZE_T, GRAZE_D = 35.0, 0.5
+W_STAR = (GRAZE_T - (J1 + J2) * (GRAZE_T - CAPACITY) / J1) / GRAZE_D  # 30 rad/s
+DTAU_DW = J1 * GRAZE_D / (J1 + J2)  # clutch torque per speed, stuck [N·m·s/rad]
+
+
+def _grazing_rig():
+    b = PlantBuilder()
+    src = b.add(TorqueSource("T"))
+    j1, clutch, j2 = b.add(Inertia("J1")), b.add(FrictionClutch("clutch")), b.add(Inertia("J2"))
+    damper, ground = b.add(SpringDamper("damper")), b.add(Fixed("ground"))
+    b.connect(src.flange, j1.flange_a)
+    b.connect(j1.flange_b, clutch.flange_a)
+    b.connect(clutch.flange_b, j2.flange_a)
+    b.connect(j2.flange_b, damper.flange_a)
+    b.connect(damper.flange_b, ground.flange)
+    return b.build()
+
+
+def test_grazing_stick_to_slip_does_not_chatter_and_slips_as_the_analytic_solution():
+    plant = _grazing_rig()
+    params = {**CLUTCH, "damper.c": 0.0, "damper.d": GRAZE_D}
+    u = np.array([{"T.tau": GRAZE_T, "clutch.f_normal": F_NORMAL}[n] for n in plant.input_names])
+    # start stuck 5e-9 N·m below the capacity (inside guard_tol) with the torque rising: the
+    # clutch must slip, and slipping its relative acceleration is -1.7e-8 rad/s² — the size of
+    # round-off, which the old rule (any rate below -guard_tol) read as "sticks again"
+    w0 = W_STAR - 5e-9 / DTAU_DW
+    sim = Simulator(plant, params, SolverOptions(rtol=1e-10, atol=1e-12))
+    sim.reset(0.0, {"J1.w": w0, "J2.w": w0}, modes={"clutch.state": "stuck"}, u=u)
+    assert sim.modes["clutch.state"] == "slip_forward"
+    t = 0.5
+    sim.advance(t)
+    assert [e.after for e in sim.events] == ["slip_forward"]
+    # slipping: J1 accelerates at (T − cap)/J1; J2 relaxes to cap/d with time constant J2/d
+    w1 = w0 + (GRAZE_T - CAPACITY) / J1 * t
+    w_inf = CAPACITY / GRAZE_D
+    w2 = w_inf + (w0 - w_inf) * np.exp(-GRAZE_D * t / J2)
+    state = sim.state_dict()
+    assert state["J1.w"] == pytest.approx(w1, rel=1e-8)
+    assert state["J2.w"] == pytest.approx(w2, rel=1e-8)
+
+
+def test_negative_boundary_lookahead_is_named():
+    with pytest.raises(SimulationError, match="boundary_lookahead"):
+        SolverOptions(boundary_lookahead=-1.0)
