@@ -210,18 +210,19 @@ class MeanValueEngine(Component):
     eta_v_c0 = _p("1", gas.ETA_N_RPM[0], "eta_n constant (notes: 0.72)")
     eta_v_c1 = _p("s/rad", _C1, "eta_n linear coefficient (notes: 1.03e-4 per rpm)")
     eta_v_c2 = _p("s^2/rad^2", _C2, "eta_n quadratic coefficient (notes: -1.47e-8 per rpm^2)")
-    # -- indicated efficiency
+    # -- indicated efficiency: eta_max, w_best and c_n fitted to the crank-angle engine's WOT
+    # brake torque at Phi = 1.1 (see sedan_engine_mvem.toml)
     eta_max = _p(
         "1",
-        0.392,
+        0.412,
         "indicated efficiency at Phi = 1, MBT, best speed, no EGR",
         positive=True,
         upper=1.0,
     )
     eta_speed_w_best = _p(
-        "rad/s", 4800 * _RPM, "speed of the best indicated efficiency", positive=True
+        "rad/s", 5100 * _RPM, "speed of the best indicated efficiency", positive=True
     )
-    eta_speed_c = _p("1", 0.30, "speed curvature c_n of f_n = 1 - c_n (1 - w/w_best)^2", lower=0.0)
+    eta_speed_c = _p("1", 0.079, "speed curvature c_n of f_n = 1 - c_n (1 - w/w_best)^2", lower=0.0)
     spark_c = _p(
         "1/rad^2", 1.15, "spark-efficiency curvature: 1 - c (sigma - sigma_MBT)^2", lower=0.0
     )

@@ -43,6 +43,24 @@ def instance():
     return tr, w0, p
 
 
+@pytest.fixture(scope="module")
+def optimum(instance):
+    """IPOPT's best KKT point over rollouts of constant throttles 0-0.15 (the start ``w0``
+    among them). With its exact Hessian IPOPT stops at other stationary points of this
+    nonconvex problem from some starts (cost 0.39-0.68 from throttle 0.05, 0.08 or 0.15, and
+    from 0.1 once the engine was recalibrated), which are no optimum to compare with."""
+    tr, _, p = instance
+    X0, P = p[: tr.nX] * tr.scale, tr.stage_parameters(p)
+    ipopt, found = make_solver(tr, "ipopt"), []
+    for throttle in (0.0, 0.05, 0.1, 0.15):
+        U = np.tile([throttle, 0.0, 0.0, 0.0], (tr.N, 1))
+        res = ipopt.solve(tr.pack(tr.rollout(X0, U, P), U), p)
+        if res.success:
+            found.append(res)
+    assert found
+    return min(found, key=lambda r: r.cost)
+
+
 def test_pack_unpack_round_trip(instance):
     tr, w0, _ = instance
     X, U = tr.unpack(w0)
@@ -72,21 +90,18 @@ def test_stage_derivatives_equal_casadi_ad(instance):
     assert np.allclose(H_ours, H_ref, atol=1e-8 * max(1.0, np.abs(H_ref).max()))
 
 
-def test_rti_iterated_reaches_the_ipopt_optimum(instance):
+def test_rti_iterated_reaches_the_ipopt_optimum(instance, optimum):
     tr, w0, p = instance
     sqp = make_solver(tr, "sqp-gn-hpipm").solve(w0, p)
-    ipopt = make_solver(tr, "ipopt").solve(w0, p)
     assert sqp.success
-    assert ipopt.success
-    assert sqp.cost == pytest.approx(ipopt.cost, rel=1e-4)
+    assert sqp.cost == pytest.approx(optimum.cost, rel=1e-4)
 
 
-def test_rti_steps_from_re_simulated_plans_converge_to_the_optimum(instance):
+def test_rti_steps_from_re_simulated_plans_converge_to_the_optimum(instance, optimum):
     tr, w0, p = instance
     from ptctrl.mpc.benchmarking import plan_cost
 
-    rti, ipopt = make_solver(tr, "rti-hpipm"), make_solver(tr, "ipopt")
-    best = ipopt.solve(w0, p)
+    rti, best = make_solver(tr, "rti-hpipm"), optimum
     X0, P = p[: tr.nX] * tr.scale, tr.stage_parameters(p)
     w, lam = w0, None
     for _ in range(3):  # as the controller does: shift, re-simulate, one QP

@@ -29,6 +29,7 @@ RPM = math.pi / 30.0
 D, PIN, PSI0 = 0.06, 0.01, math.radians(7.0)
 V_D = 4 * math.pi / 4 * 0.085**2 * 0.1
 SPARK_IDLE = 0.42  # about MBT at idle [rad]
+LHV = 44.3e6  # J/kg, the notes' iso-octane
 
 
 def _fn(expr_of, n_in: int = 1) -> ca.Function:
@@ -196,7 +197,9 @@ def wot_table(plant, phi: float, speeds_rpm) -> list[dict[str, float]]:
                 "torque": torque,
                 "power_kW": torque * w / 1e3,
                 "bsfc": op["engine.fuel_rate"] / (torque * w) * 3.6e9,
+                "bmep_bar": torque * 4 * math.pi / V_D / 1e5,
                 "fmep_bar": op["engine.torque_friction"] * 4 * math.pi / V_D / 1e5,
+                "eta_i_gross": op["engine.torque_indicated"] * w / (op["engine.fuel_rate"] * LHV),
                 "load": -op["load.tau"],
             }
         )
@@ -211,17 +214,26 @@ def test_wot_curve_with_power_enrichment_is_plausible(dyno):
     by = {r["rpm"]: r for r in rows}
     for r in rows:
         assert r["torque"] == pytest.approx(r["load"], rel=1e-9)  # steady: brake = load
+    # a 2.27 L naturally aspirated SI engine: peak BMEP 9-13 bar (162-235 N*m) in the
+    # mid-speed range, where the notes' volumetric efficiency peaks (3500 rpm)
     peak = max(rows, key=lambda r: r["torque"])
-    assert 190 <= peak["torque"] <= 220
-    assert 3500 <= peak["rpm"] <= 4500
-    assert 150 <= by[1500]["torque"] <= 180
+    assert 9.0 <= peak["bmep_bar"] <= 13.0
+    assert 2500 <= peak["rpm"] <= 4500
+    assert by[1500]["torque"] < peak["torque"]
+    assert by[6000]["torque"] < peak["torque"]
+    # rated power 40-55 kW per litre near the top of the speed range
     top = max(rows, key=lambda r: r["power_kW"])
-    assert 95 <= top["power_kW"] <= 115
+    assert 40 <= top["power_kW"] / (V_D * 1e3) <= 55
     assert 5000 <= top["rpm"] <= 6000
     assert 1.0 <= by[3000]["fmep_bar"] <= 1.5
-    # stoichiometric WOT holds the best BSFC of the map: 240-270 g/kWh
-    best = min(r["bsfc"] for r in wot_table(dyno, 1.0, [2500, 3000, 3500, 4000, 4500]))
-    assert 240 <= best <= 270
+    stoich = {r["rpm"]: r for r in wot_table(dyno, 1.0, [2000, 2500, 3000, 3500, 4000, 4500])}
+    # gross indicated efficiency at 3000 rpm, Phi = 1, MBT: the notes' 0.38-0.42
+    assert 0.38 <= stoich[3000]["eta_i_gross"] <= 0.42
+    # power enrichment trades efficiency for torque (Heywood Fig. 5-9): 2-6 % more torque
+    assert 1.02 <= by[3000]["torque"] / stoich[3000]["torque"] <= 1.06
+    # best stoichiometric BSFC: a brake efficiency of 0.30-0.39 (210-270 g/kWh)
+    best = min(r["bsfc"] for r in stoich.values())
+    assert 3.6e9 / (0.39 * LHV) <= best <= 3.6e9 / (0.30 * LHV)
 
 
 def test_fuel_rate_is_phi_air_over_stoichiometric_afr(dyno):
@@ -262,10 +274,17 @@ def test_unloaded_engine_idles_at_target(drag):
     assert abs(n[-1] - 750) <= 50
     assert np.all(np.abs(n[res.t > 4.0] - 750) <= 50)
     assert 0.15e5 < res["engine.p_m"][-1] < 0.4e5  # a throttled idle
-    # without the controller the fixed bypass alone idles at 700-850 rpm
+    # the controller trims the bypass inside its range, not against a limit
+    assert 0.1 < res["engine.bypass_area"][-1] / 25e-6 < 0.9
+    # the nominal bypass (the controller's feedforward) lies between what the unloaded
+    # engine and the engine against a converter at stall need: without the controller it
+    # idles above 750 rpm alone and below it against the stalled converter, close to it
     plain = engine_with(QuadraticDrag("conv"), idle_control=False)
     op = find_operating_point(plain, {}, fix=inputs, guess={"engine.w": 80.0}, tol=1e-6)
-    assert 700 <= op["engine.w"] / RPM <= 850
+    assert 750 < op["engine.w"] / RPM <= 1000
+    stall = inputs | {"conv.gain": 1.0}
+    op = find_operating_point(plain, {}, fix=stall, guess={"engine.w": 80.0}, tol=1e-6)
+    assert 600 <= op["engine.w"] / RPM < 750
 
 
 def test_idle_holds_against_a_converter_at_stall(drag):
