@@ -38,11 +38,6 @@ def launches():
     return out
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured 10.6 % speed deviation at 20 s (fuel +7.5 %): the crank-angle engine "
-    "gives ~10 % more WOT torque than the mean-value engine's calibration",
-)
 def test_vehicle_speed_within_5_percent_after_2_s(launches):
     a = agreement(launches["mvem"], launches["multicycle"], after_s=2.0)
     assert a["speed_max_deviation"] < 0.05
