@@ -1,4 +1,4 @@
-"""Integrators JIT-compiled to machine code and cached on disk between runs.
+"""Integrators and functions JIT-compiled to machine code and cached on disk between runs.
 
 CasADi evaluates expression graphs in a virtual machine; compiling the DAE (and the
 Jacobians CVODES/IDAS derive from it) to C roughly halves the cost of an integrator call.
@@ -15,12 +15,13 @@ import hashlib
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 
-__all__ = ["cache_dir", "compiled_integrator", "compiler_available"]
+__all__ = ["cache_dir", "compiled_function", "compiled_integrator", "compiler_available"]
 
 
 def cache_dir() -> Path:
@@ -58,11 +59,47 @@ def compiled_integrator(
     (integrator, compile_time_s)
         ``compile_time_s`` is 0 for a cache hit.
     """
+    return _cached_build(
+        f"{name}-{_key(solver, dae, opts)}",
+        name,
+        lambda jit: ca.integrator(name, solver, dae, 0.0, 1.0, {**opts, **jit}),
+    )
+
+
+def compiled_function(fn: ca.Function) -> tuple[ca.Function, float]:
+    """``fn`` (an SX function) JIT-compiled, from the disk cache when possible.
+
+    For the small functions called at every step and event (guards and their rates, state
+    resets), whose evaluation in the virtual machine costs about as much as a short
+    integrator call.
+
+    Returns
+    -------
+    (function, compile_time_s)
+        ``compile_time_s`` is 0 for a cache hit.
+    """
+    h = hashlib.sha256()
+    h.update(fn.serialize().encode())
+    h.update(ca.__version__.encode())
+    name = fn.name()
+    ins = [fn.sx_in(i) for i in range(fn.n_in())]
+    outs = fn.call(ins)
+    return _cached_build(
+        f"{name}-{h.hexdigest()[:32]}",
+        name,
+        lambda jit: ca.Function(name, ins, outs, fn.name_in(), fn.name_out(), jit),
+    )
+
+
+def _cached_build(
+    stem: str, name: str, build: Callable[[dict[str, Any]], ca.Function]
+) -> tuple[ca.Function, float]:
+    """Load ``stem`` from the cache folder, or ``build`` it with the JIT options and store it."""
     import time
 
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}-{_key(solver, dae, opts)}.casadi"
+    path = folder / f"{stem}.casadi"
     if path.is_file():
         try:
             return ca.Function.load(str(path)), 0.0
@@ -87,10 +124,10 @@ def compiled_integrator(
         cwd = os.getcwd()
         os.chdir(tmp)
         try:
-            integrator = ca.integrator(name, solver, dae, 0.0, 1.0, {**opts, **jit})
+            compiled = build(jit)
         finally:
             os.chdir(cwd)
         staging = path.with_suffix(f".{os.getpid()}.tmp")
-        integrator.save(str(staging))
+        compiled.save(str(staging))
         staging.replace(path)  # atomic: parallel runs never read a half-written file
-    return integrator, time.perf_counter() - t0
+    return compiled, time.perf_counter() - t0

@@ -21,7 +21,8 @@ import numpy as np
 from ptctrl.errors import SimulationError
 from ptctrl.plant.dae import ModeDae
 from ptctrl.plant.plant import Plant
-from ptctrl.sim.compiled import compiled_integrator, compiler_available
+from ptctrl.sim.buffered import BufferedFunction
+from ptctrl.sim.compiled import compiled_function, compiled_integrator, compiler_available
 
 __all__ = ["Event", "Simulator", "SolverOptions"]
 
@@ -113,8 +114,16 @@ class _ModeTools:
     energy: ca.Function
     z_solver: ca.Function | None
     observe: ca.Function | None = None
+    resets: ca.Function | None = None
     n_guards: int = 0
     cache: dict[str, object] = field(default_factory=dict)
+    #: the integrator and the observation through their buffers (the hot calls)
+    step: BufferedFunction | None = None
+    observe_buffered: BufferedFunction | None = None
+
+    def observed(self, x: np.ndarray, z: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Guards then guard rates at ``(x, z, u, p)``."""
+        return self.observe_buffered(x, z, u, p)[0]  # type: ignore[misc]
 
 
 class Simulator:
@@ -207,7 +216,16 @@ class Simulator:
             res = ca.Function("alg_res", [dae.z, ca.vertcat(dae.x, dae.u, dae.p)], [dae.alg_expr])
             z_solver = ca.rootfinder("z_solve", "newton", res, {"error_on_fail": False})
         # one call gives what the stepping loop reads after every step: guards and rates
-        observed = ca.vertcat(g, rate)
+        observe = ca.Function("observe", args, [ca.vertcat(g, rate)], names, ["o"])
+        resets = dae.resets
+        if self.options.jit and compiler_available():
+            # evaluated at every step and event; in the virtual machine the guard rates (the
+            # whole right-hand side) cost about as much as a short integrator call
+            observe, seconds = compiled_function(observe)
+            self.compile_time_s += seconds
+            if dae.reset_info:
+                resets, seconds = compiled_function(resets)
+                self.compile_time_s += seconds
         return _ModeTools(
             dae=dae,
             integrator=integrator,  # type: ignore[arg-type]
@@ -216,8 +234,13 @@ class Simulator:
             signals=dae.signals,
             energy=dae.energy,
             z_solver=z_solver,
-            observe=ca.Function("observe", args, [observed], names, ["o"]),
+            observe=observe,
+            resets=resets,
             n_guards=g.numel(),
+            step=None
+            if integrator is None
+            else BufferedFunction(integrator, inputs=("x0", "z0", "p"), outputs=("xf", "zf", "qf")),
+            observe_buffered=BufferedFunction(observe),
         )
 
     # -- state handling --------------------------------------------------------------------
@@ -243,8 +266,24 @@ class Simulator:
 
     def full_state(self) -> np.ndarray:
         """Current state as the mode-independent full vector."""
-        tools = self.tools()
-        return np.array(tools.dae.expand(self.x, self.p)).ravel()
+        return self._expand(self.tools(), self.x)
+
+    def _expand(self, tools: _ModeTools, x: np.ndarray) -> np.ndarray:
+        """Mode state -> full state: an affine map for given parameters (merged shafts are
+        fixed ratios of the kept ones), cached per mode so that an event pays a product."""
+        key = ("expand", self.p.tobytes())
+        affine = tools.cache.get(key)
+        if affine is None:
+            offset = np.array(tools.dae.expand(np.zeros(x.size), self.p)).ravel()
+            T = tools.dae.expand_matrix(self.p)
+            exact = np.array(tools.dae.expand(x, self.p)).ravel()
+            # a component may expand nonlinearly: then keep evaluating the function
+            affine = (T, offset) if np.allclose(T @ x + offset, exact, rtol=1e-12) else False
+            tools.cache[key] = affine
+        if affine is False:
+            return np.array(tools.dae.expand(x, self.p)).ravel()
+        T, offset = affine  # type: ignore[misc]
+        return T @ x + offset
 
     def state_dict(self) -> dict[str, float]:
         """Current full state by name (for messages and users)."""
@@ -322,7 +361,7 @@ class Simulator:
             switches = self._violated(tools)
             if not switches:
                 return
-            x_full = np.array(tools.dae.expand(self.x, self.p)).ravel()
+            x_full = self._expand(tools, self.x)
             visited.append(dict(self.modes))
             for key, target in switches.items():
                 self.events.append(Event(self.t, key, self.modes[key], target, cause))
@@ -346,7 +385,7 @@ class Simulator:
         self.z = self._solve_z(tools, self.x, z_guess)
         info = tools.dae.reset_info
         if info and any(f"{c}.{m}" in changed for c, m, _ in info):
-            values = tools.dae.resets(self.x, self.z, self.u, self.p).full().ravel()
+            values = tools.resets(self.x, self.z, self.u, self.p).full().ravel()  # type: ignore[misc]
             for (comp, mode, path), value in zip(info, values, strict=True):
                 if f"{comp}.{mode}" in changed:
                     self.x[tools.dae.x_names.index(path)] = value
@@ -358,7 +397,7 @@ class Simulator:
         state, inputs or modes change)."""
         if self._obs is None:
             tools = self.tools()
-            self._obs = tools.observe(self.x, self.z, self.u, self.p).full().ravel()
+            self._obs = tools.observed(self.x, self.z, self.u, self.p)
         return self._obs
 
     def _guards_now(self, tools: _ModeTools) -> tuple[np.ndarray, np.ndarray]:
@@ -388,16 +427,14 @@ class Simulator:
             flows = self.energy_by_component()[2:4, :] * max(h, 0.0)
             return self.x.copy(), self.z.copy(), flows
         try:
-            out = tools.integrator(x0=self.x, z0=self.z, p=np.concatenate([self.u, self.p, [h]]))
+            x1, z1, q = tools.step(self.x, self.z, np.concatenate([self.u, self.p, [h]]))  # type: ignore[misc]
         except RuntimeError as exc:
             raise SimulationError(
                 f"integration failed between t = {self.t:.9g} s and {self.t + h:.9g} s in mode "
                 f"{self.modes}; state at start {self.state_dict()}: "
                 f"{str(exc).splitlines()[-1] if str(exc) else exc!r}"
             ) from None
-        x1 = np.array(out["xf"]).ravel()
-        z1 = np.array(out["zf"]).ravel()
-        q = np.array(out["qf"]).reshape((2, n_comp), order="F")
+        q = q.reshape((2, n_comp), order="F")
         if not np.all(np.isfinite(x1)):
             raise SimulationError(
                 f"state became non-finite after t = {self.t:.9g} s in mode {self.modes}; "
@@ -419,7 +456,7 @@ class Simulator:
             tools = self.tools()
             H = min(t_end - self.t, self._predicted_step(tools))
             x1, z1, q1 = self._integrate_with_energy(tools, H)
-            obs_end = tools.observe(x1, z1, self.u, self.p).full().ravel()
+            obs_end = tools.observed(x1, z1, self.u, self.p)
             crossing = self._crossings(tools, obs_end)
             if not crossing:
                 self.energy_integral += q1
@@ -503,7 +540,7 @@ class Simulator:
                 if not lo < cand < hi:
                     cand = 0.5 * (lo + hi)
             x, z, q = self._integrate_with_energy(tools, cand)
-            obs = tools.observe(x, z, self.u, self.p).full().ravel()
+            obs = tools.observed(x, z, self.u, self.p)
             g_c, r_c = obs[i], obs[n + i]
             if g_c < -tol:
                 hi, G_hi, r_hi, best, last = cand, g_c - target, r_c, (x, z, q), "hi"
