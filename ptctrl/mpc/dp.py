@@ -111,15 +111,15 @@ class DpSettings:
 def transition_costs(settings: DpSettings, turbine_speeds: np.ndarray) -> np.ndarray:
     """Switching costs ``(K, 8, 8)`` [g] from state ``s⁻`` (row) to ``s`` (column).
 
+    Forbidden switches (a shift that lands locked, lock-up outside ``lockup_gears``,
+    gear steps above ``max_gear_step``) cost ``inf``.
+
     Parameters
     ----------
     settings
         :class:`DpSettings`.
     turbine_speeds
         ``(K, 4)`` turbine speed [rad/s] of each gear at the start of each step.
-
-    Forbidden switches (a shift that lands locked, lock-up outside ``lockup_gears``,
-    gear steps above ``max_gear_step``) cost ``inf``.
     """
     w = np.asarray(turbine_speeds, float)
     s = np.arange(N_STATES)
