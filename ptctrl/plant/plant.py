@@ -61,7 +61,9 @@ class Plant:
             for m in c.mode_declarations().values()
         }
         self._kinetic_hessian: ca.Function | None = None
-        self._projections: dict[tuple[int, bytes], np.ndarray] = {}
+        self._projections: dict[
+            tuple[int, bytes], tuple[np.ndarray, np.ndarray, np.ndarray | None]
+        ] = {}
         self._solver_caches: dict[Hashable, dict] = {}
 
     # -- modes -----------------------------------------------------------------------
@@ -187,12 +189,22 @@ class Plant:
         exactly. For a consistent ``x_full`` the result reproduces it.
         """
         key = (id(dae), p.tobytes())
-        P = self._projections.get(key)
-        if P is None:
-            P = self._projection_matrix(dae, p)
+        entry = self._projections.get(key)
+        if entry is None:
+            T = dae.expand_matrix(p)
+            entry = (self._projection_matrix(dae, p), T, _selection(T))
             if len(self._projections) > 512:  # long hybrid runs: bounded memory
                 self._projections.clear()
-            self._projections[key] = P
+            self._projections[key] = entry
+        P, T, selection = entry
+        if selection is not None:
+            # a consistent state (e.g. a locked clutch that starts to slip) is taken over
+            # bit for bit: the metric's projection is exact only to its conditioning (a
+            # car's mass against a pump's inertia: 1e-10 relative), and a slip of 1e-8 rad/s
+            # out of nothing crosses the guards
+            x = x_full[selection]
+            if np.all(np.abs(T @ x - x_full) <= 1e-12 * (1.0 + np.abs(x_full))):
+                return x.copy()
         return P @ x_full
 
     def _projection_matrix(self, dae: ModeDae, p: np.ndarray) -> np.ndarray:
@@ -226,6 +238,18 @@ class Plant:
             f"Plant({len(self.components)} components, {len(self.state_names)} states, "
             f"{len(self.input_names)} inputs, {len(self.mode_variables)} mode variables)"
         )
+
+
+def _selection(T: np.ndarray) -> np.ndarray | None:
+    """Rows of the full state that copy each mode state (``T[i] = e_j``), if every mode
+    state has one; None otherwise."""
+    rows = []
+    for j in range(T.shape[1]):
+        unit = np.flatnonzero((T[:, j] == 1.0) & (np.count_nonzero(T, axis=1) == 1))
+        if unit.size == 0:
+            return None
+        rows.append(unit[0])
+    return np.array(rows, dtype=int)
 
 
 def _suggest(key: str, known: Mapping[str, object]) -> str:
