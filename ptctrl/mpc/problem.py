@@ -103,6 +103,13 @@ class MpcProblem:
         :class:`Weights`, :class:`Bounds`, :class:`SoftConstraints`.
     solver
         Solver name of :data:`ptctrl.mpc.solvers.SOLVERS` (``"rti-hpipm"``, ``"ipopt"``…).
+    step_damping
+        Levenberg–Marquardt weight [1/unit²] added to the Gauss–Newton Hessian on the inputs
+        of the SQP/RTI step, ``½ μ‖ΔU‖²``. The fuel and brake costs are linear, so
+        without it the Hessian has no curvature along them and a full step jumps between
+        plans: at a hill start the real-time iteration alternated every sample, with
+        throttle and brake applied together. The term vanishes at a converged solution,
+        so the optimum is unchanged.
     max_iter
         Iteration limit of the iterative NLP solvers (``0``/``1`` force failures in tests).
     tolerance
@@ -118,6 +125,7 @@ class MpcProblem:
     bounds: Bounds = field(default_factory=Bounds)
     soft: SoftConstraints = field(default_factory=SoftConstraints)
     solver: str = "rti-hpipm"
+    step_damping: float = 0.1
     max_iter: int = 50
     tolerance: float = 1e-6
     solver_options: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)

@@ -174,10 +174,14 @@ class RtiSolver(MpcSolver):
         tol: float = 1e-6,
         qp_opts: dict[str, Any] | None = None,
         jit: bool = True,
+        step_damping: float = 0.0,
     ) -> None:
         super().__init__(tr)
+        if not (np.isfinite(step_damping) and step_damping >= 0.0):
+            raise PtctrlError(f"step_damping must be >= 0, not {step_damping!r}")
         self.name = f"rti-{qp}" if iterations == 1 else f"sqp-gn-{qp}"
         self.iterations, self.tol = iterations, tol
+        self.step_damping = float(step_damping)
         #: Evaluate the NLP cost at the new iterate (costs a stage-function call); when
         #: False, :attr:`SolveResult.cost` is the cost at the linearisation point.
         self.report_cost = iterations != 1
@@ -190,6 +194,11 @@ class RtiSolver(MpcSolver):
         st = structure(tr)
         self._H_sp, self._A_sp = st.H, st.A
         self._H_src, self._A_src, self._H_diag = st.H_src, st.A_src, st.H_diag
+        is_input = np.zeros(tr.n_w, bool)
+        for k in range(N):
+            is_input[tr.u_slice(k)] = True
+        rows = np.array(self._H_sp.get_triplet()[0])
+        self._H_input_diag = self._H_diag & is_input[rows]
         opts = dict(qp_opts or {})
         if qp == "hpipm":
             opts.update({"N": N, "nx": [nX] * (N + 1), "nu": [nU] * N + [0], "ng": [nh] * N + [0]})
@@ -212,6 +221,7 @@ class RtiSolver(MpcSolver):
         HN = JrN.T @ JrN
         Hval = np.concatenate([HB.ravel(), HN.ravel()])[self._H_src]
         Hval[self._H_diag] += 1e-9
+        Hval[self._H_input_diag] += self.step_damping
         grad = np.empty(tr.n_w)
         grad[: N * nV] = (np.einsum("rki,rk->ki", Jr3, r) + Jc.reshape(N, nV)).ravel()
         grad[tr.x_slice(N)] = JrN.T @ rN.ravel()
@@ -365,6 +375,7 @@ def _rti(qp: str, iterations: int) -> Callable[..., MpcSolver]:
             tol=tol,
             qp_opts={**_qp_options(qp), **extra.get("qp", {})},
             jit=bool(extra.get("jit", True)),
+            step_damping=tr.problem.step_damping,
         )
 
     return make
