@@ -127,3 +127,27 @@ def test_unknown_solver_is_reported(instance):
     with pytest.raises(PtctrlError, match="unknown MPC solver"):
         make_solver(instance[0], "simplex")
     assert {"ipopt", "rti-hpipm", "rti-qpoases", "fatrop"} <= set(SOLVERS)
+
+
+def test_step_damping_leaves_the_converged_optimum_unchanged(instance):
+    # ½μ‖ΔU‖² penalises the step, not the plan: the fixed point of the iteration is the same
+    tr, w0, p = instance
+    from dataclasses import replace
+
+    runs = {}
+    for mu in (0.0, 1.0):
+        damped = transcribe(tr.model, replace(tr.problem, step_damping=mu, max_iter=200))
+        runs[mu] = make_solver(damped, "sqp-gn-hpipm").solve(w0, p)
+        assert runs[mu].success
+    assert runs[1.0].cost == pytest.approx(runs[0.0].cost, rel=1e-6)
+    np.testing.assert_allclose(runs[1.0].w, runs[0.0].w, rtol=1e-4, atol=1e-6)
+
+
+def test_negative_step_damping_is_named(instance):
+    from dataclasses import replace
+
+    from ptctrl.errors import PtctrlError
+
+    tr = instance[0]
+    with pytest.raises(PtctrlError, match="step_damping"):
+        make_solver(transcribe(tr.model, replace(tr.problem, step_damping=-1.0)), "rti-hpipm")
