@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from ptctrl.plant import PlantBuilder
-from ptctrl.plant.library import FrictionClutch, Inertia, TorqueSource
+from ptctrl.examples import clutch_engagement
 from ptctrl.powertrain import build_powertrain, default_parameters
 
 
@@ -31,14 +30,9 @@ def test_a_locked_converter_that_starts_to_slip_keeps_pump_and_turbine_speed_equ
 
 
 def test_an_inconsistent_state_is_projected_conserving_momentum():
-    b = PlantBuilder()
-    src = b.add(TorqueSource("T"))
-    j1, clutch, j2 = b.add(Inertia("J1")), b.add(FrictionClutch("clutch")), b.add(Inertia("J2"))
-    b.connect(src.flange, j1.flange_a)
-    b.connect(j1.flange_b, clutch.flange_a)
-    b.connect(clutch.flange_b, j2.flange_a)
-    plant = b.build()
-    p = plant.parameter_vector({"J1.J": 0.4, "J2.J": 1.2})
+    ex = clutch_engagement()  # J1 0.4 and J2 1.2 kg·m² through a friction clutch
+    plant = ex.plant
+    p = plant.parameter_vector(ex.params)
     stuck = plant.dae({"clutch.state": "stuck"})
     x_full = plant.full_state({"J1.w": 100.0, "J2.w": 20.0})
     (w,) = plant.project_state(x_full, stuck, p)
