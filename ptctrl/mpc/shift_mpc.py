@@ -29,7 +29,7 @@ methods:
 crash the run: a failed solve applies the previous plan shifted by one sample, then the
 baseline driver's pedals; a gear plan without a feasible sequence falls back to the
 Table 3.3 schedule; each is counted in ``Action.info["fallbacks"]``. The lock-up clutch
-is engaged by slip control on the converter model (:class:`~ptctrl.mpc.dp.LockupCommand`
+is engaged by slip control on the converter model (:class:`~ptctrl.mpc.lockup.LockupCommand`
 with the quasi-static model's converter characteristic).
 """
 
@@ -50,13 +50,13 @@ from ptctrl.mpc.dp import (
     N_STATES,
     DpResult,
     DpSettings,
-    LockupCommand,
     bellman,
     road_load,
     state_index,
     transition_costs,
 )
 from ptctrl.mpc.estimation import FullStateFeedback
+from ptctrl.mpc.lockup import LockupCommand
 from ptctrl.mpc.problem import MpcProblem
 from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain, cached_model
 from ptctrl.mpc.solvers import MpcSolver, SolveResult, make_solver

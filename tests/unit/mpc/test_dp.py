@@ -12,12 +12,12 @@ from ptctrl.errors import PtctrlError
 from ptctrl.mpc.dp import (
     N_STATES,
     DpSettings,
-    LockupCommand,
     bellman,
     optimal_gears,
     sequence_fuel,
     transition_costs,
 )
+from ptctrl.mpc.lockup import LockupCommand
 from ptctrl.mpc.quasi_static import QuasiStaticPowertrain, cached_model
 
 
