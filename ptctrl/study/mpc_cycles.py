@@ -264,22 +264,34 @@ def _write_csv(path: Any, rows: list[dict[str, Any]], columns: tuple[str, ...]) 
 def _bar_figure(rows: list[dict[str, Any]], cycles: list[str]) -> Any:
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 3, figsize=(13, 4))
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4.4))
     names = [c for c in CONTROLLERS if any(r["controller"] == c for r in rows)]
     width = 0.8 / max(len(names), 1)
+
+    def value(cycle: str, name: str, key: str) -> float:
+        return next(
+            (r[key] for r in rows if r["cycle"] == cycle and r["controller"] == name), np.nan
+        )
+
     for i, name in enumerate(names):
-        for j, key in enumerate(("fuel_l_per_100km", "jerk_rms_m_s3", "shifts")):
-            vals = [
-                next((r[key] for r in rows if r["cycle"] == c and r["controller"] == name), np.nan)
-                for c in cycles
-            ]
-            ax[j].bar(np.arange(len(cycles)) + i * width, vals, width, label=name)
-    for a, title in zip(ax, ("fuel [L/100 km]", "jerk RMS [m/s³]", "shifts"), strict=True):
+        x = np.arange(len(cycles)) + i * width
+        # fuel against the baseline of the same cycle: the differences are a few %
+        saving = [
+            100.0
+            * (value(c, name, "fuel_l_per_100km") / value(c, "baseline", "fuel_l_per_100km") - 1.0)
+            for c in cycles
+        ]
+        ax[0].bar(x, saving, width, label=name)
+        for j, key in ((1, "jerk_rms_m_s3"), (2, "shifts")):
+            ax[j].bar(x, [value(c, name, key) for c in cycles], width)
+    titles = ("fuel vs baseline [%]", "jerk RMS [m/s³]", "shifts")
+    for a, title in zip(ax, titles, strict=True):
         a.set_xticks(np.arange(len(cycles)) + 0.4 - width / 2, cycles)
         a.set_title(title)
         a.grid(True, axis="y", alpha=0.3)
-    ax[0].legend(fontsize=8)
-    fig.tight_layout()
+    ax[0].axhline(0.0, color="k", lw=0.6)
+    fig.legend(loc="lower center", ncol=len(names), fontsize=9, frameon=False)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     return fig
 
 
