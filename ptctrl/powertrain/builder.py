@@ -128,6 +128,12 @@ def solver_defaults(engine: str = "mvem") -> SolverOptions:
     """
     if engine not in _PARAMETER_FILES:
         raise AssemblyError(f"unknown engine variant '{engine}'; known: {', '.join(ENGINES)}")
+    # the fuel KPI integrates the fuel flow exactly: the crank-angle engine's pulses once
+    # per induction stroke, which samples at 0.1 s alias by a few % (+3.3 % on a 10 s
+    # part-load launch)
+    fuel = ("engine.fuel_rate",)
     if engine == "multicycle":
-        return SolverOptions(rtol=1e-5, atol=1e-7, jit=True, method="adams")
-    return SolverOptions(rtol=1e-6, atol=1e-8)
+        return SolverOptions(
+            rtol=1e-5, atol=1e-7, jit=True, method="adams", integrated_signals=fuel
+        )
+    return SolverOptions(rtol=1e-6, atol=1e-8, integrated_signals=fuel)

@@ -9,10 +9,14 @@ import numpy as np
 from ptctrl.cycles import DriveCycle
 from ptctrl.sim.closed_loop import ClosedLoopResult
 
-__all__ = ["FUEL_DENSITY", "CycleKpis", "cycle_kpis"]
+__all__ = ["FUEL_DENSITY", "FUEL_RATE", "CycleKpis", "cycle_kpis"]
 
 #: Gasoline density [kg/L] for volumetric consumption.
 FUEL_DENSITY = 0.745
+
+#: The engine's fuel mass flow [kg/s]; the fuel KPI is its exact integral when the run
+#: integrated it (:func:`~ptctrl.powertrain.solver_defaults` asks for it).
+FUEL_RATE = "engine.fuel_rate"
 
 
 @dataclass(frozen=True)
@@ -47,7 +51,10 @@ def cycle_kpis(run: ClosedLoopResult, cycle: DriveCycle) -> CycleKpis:
     v = res["vehicle.v"]
     error_kmh = (np.asarray(cycle.speed_at(t)) - v) * 3.6
     distance = float(res["vehicle.s"][-1] - res["vehicle.s"][0])
-    fuel_kg = _integral(t, res["engine.fuel_rate"])
+    if FUEL_RATE in res.signal_integrals:
+        fuel_kg = float(res.integral(FUEL_RATE)[-1] - res.integral(FUEL_RATE)[0])
+    else:  # from the samples: fine for a mean-value engine, aliased for a pulsating one
+        fuel_kg = _integral(t, res[FUEL_RATE])
     accel = res["vehicle.a"]
     keep = np.diff(t) > 1e-9
     jerk = np.diff(accel)[keep] / np.diff(t)[keep]

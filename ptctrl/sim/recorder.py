@@ -27,6 +27,7 @@ class Recorder:
         self.z: list[np.ndarray] = []
         self.u: list[np.ndarray] = []
         self.integrals: list[np.ndarray] = []
+        self.signal_integrals: list[np.ndarray] = []
 
     def sample(self) -> None:
         """Store the simulator's current point."""
@@ -37,6 +38,7 @@ class Recorder:
         self.z.append(sim.z.copy())
         self.u.append(sim.u.copy())
         self.integrals.append(sim.energy_integral.copy())
+        self.signal_integrals.append(sim.signal_integral.copy())
 
     def result(self, wall_time_s: float) -> SimulationResult:
         """Every signal at every sample, evaluated mode by mode in batches."""
@@ -78,4 +80,8 @@ class Recorder:
             energy_components=sim.tools().dae.energy_names,
             energy_by_component=parts,
             energy_integral=np.stack(self.integrals),
+            signal_integrals={
+                name: np.array([q[i] for q in self.signal_integrals])
+                for i, name in enumerate(sim.options.integrated_signals)
+            },
         )

@@ -102,6 +102,10 @@ class SimulationResult:
     energy_integral
         Array (len(t), 2, len(energy_components)): dissipated and supplied energy [J]
         since the start, integrated exactly by the integrator (quadratures).
+    signal_integrals
+        Integral since the start of each signal the run was asked to integrate exactly
+        (:attr:`~ptctrl.sim.SolverOptions.integrated_signals`), per sample; see
+        :meth:`integral`.
     """
 
     t: np.ndarray
@@ -114,7 +118,25 @@ class SimulationResult:
     energy_components: tuple[str, ...] = ()
     energy_by_component: np.ndarray | None = field(default=None, repr=False)
     energy_integral: np.ndarray | None = field(default=None, repr=False)
+    signal_integrals: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     meta: dict[str, Any] = field(default_factory=dict)
+
+    def integral(self, name: str) -> np.ndarray:
+        """Exact integral of signal ``name`` from the start to every sample (signal unit ×
+        s), where the run integrated it (``SolverOptions.integrated_signals``).
+
+        Raises
+        ------
+        KeyError
+            If the run did not integrate ``name``.
+        """
+        if name not in self.signal_integrals:
+            raise KeyError(
+                f"'{name}' was not integrated in this run (integrated: "
+                f"{sorted(self.signal_integrals) or 'none'}); set "
+                "SolverOptions(integrated_signals=...)"
+            )
+        return self.signal_integrals[name]
 
     def __getitem__(self, name: str) -> np.ndarray:
         """Trajectory of one signal by path."""

@@ -65,6 +65,12 @@ class SolverOptions:
         functional iteration, no Jacobian: for pure ODEs that are only mildly stiff, e.g.
         the crank-angle engine, whose burning cylinder makes the Newton iteration of BDF
         stall). IDAS (DAEs) always uses BDF.
+    integrated_signals
+        Signals (paths) integrated exactly alongside the energies, as quadratures of the
+        integrator: e.g. ``("engine.fuel_rate",)`` for the fuel mass of a crank-angle
+        engine, whose fuel flow pulses once per induction stroke and cannot be integrated
+        from samples (:attr:`Simulator.signal_integral`,
+        :meth:`~ptctrl.sim.SimulationResult.integral`).
     jit
         Compile each mode's integrator to machine code (about twice as fast per step;
         ~0.5 s to compile a mode the first time, then loaded from the disk cache of
@@ -80,6 +86,7 @@ class SolverOptions:
     max_num_steps: int = 100_000
     max_events_per_advance: int = 1000
     method: str = "bdf"
+    integrated_signals: tuple[str, ...] = ()
     jit: bool = False
 
     def __post_init__(self) -> None:
@@ -160,6 +167,8 @@ class Simulator:
         self.events: list[Event] = []
         #: (2, n_components): dissipated and supplied energy [J] since reset, exact
         self.energy_integral = np.zeros((2, 0))
+        #: integrals of :attr:`SolverOptions.integrated_signals` since reset, exact
+        self.signal_integral = np.zeros(len(self.options.integrated_signals))
         self._obs: np.ndarray | None = None
         #: wall time spent compiling integrators (JIT cache misses) [s]
         self.compile_time_s = 0.0
@@ -177,6 +186,7 @@ class Simulator:
         pv = ca.vertcat(dae.u, dae.p, h)
         n_comp = len(dae.energy_names)
         flows = ca.reshape(dae.energy_component_expr, 4, n_comp)[2:4, :] if n_comp else ca.SX(2, 0)
+        integrated = self._integrated_expr(dae)
         # exact energy bookkeeping: dissipated and supplied energy per component as quadratures
         scaled = {
             "x": dae.x,
@@ -184,13 +194,18 @@ class Simulator:
             "p": pv,
             "ode": h * dae.ode_expr,
             "alg": dae.alg_expr,
-            "quad": h * ca.reshape(flows, 2 * n_comp, 1),
+            "quad": h * ca.vertcat(ca.reshape(flows, 2 * n_comp, 1), integrated),
         }
         opts = {
             "abstol": self.options.atol,
             "reltol": self.options.rtol,
             "max_num_steps": self.options.max_num_steps,
         }
+        if self.options.integrated_signals:
+            # the step size is chosen for the states; a signal that varies where the
+            # states do not (a speed ramping under a constant torque) needs its own
+            # error control, or large steps integrate it at low order
+            opts["quad_err_con"] = True
         solver = "cvodes" if dae.is_ode else "idas"
         if self.options.method == "adams" and solver == "cvodes":
             opts |= {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
@@ -242,6 +257,24 @@ class Simulator:
             else BufferedFunction(integrator, inputs=("x0", "z0", "p"), outputs=("xf", "zf", "qf")),
             observe_buffered=BufferedFunction(observe),
         )
+
+    def _integrated_expr(self, dae: ModeDae) -> ca.SX:
+        names = self.options.integrated_signals
+        unknown = [n for n in names if n not in dae.signal_names]
+        if unknown:
+            raise SimulationError(
+                f"SolverOptions.integrated_signals: unknown signals {unknown} "
+                f"(the plant's signals are named like {dae.signal_names[:3]})"
+            )
+        if not names:
+            return ca.SX(0, 1)
+        return dae.signal_expr[[dae.signal_names.index(n) for n in names]]
+
+    def _accumulate(self, q: np.ndarray) -> None:
+        """Add one step's quadratures: energies (column-major), then the signals."""
+        n = self.energy_integral.size
+        self.energy_integral += q[:n].reshape(self.energy_integral.shape, order="F")
+        self.signal_integral += q[n:]
 
     # -- state handling --------------------------------------------------------------------
     def _solve_z(self, tools: _ModeTools, x: np.ndarray, z_guess: np.ndarray) -> np.ndarray:
@@ -310,6 +343,7 @@ class Simulator:
         x_full = self.plant.full_state(x0)
         self._enter(x_full, cause="initial")
         self.energy_integral = np.zeros((2, len(self.tools().dae.energy_names)))
+        self.signal_integral = np.zeros(len(self.options.integrated_signals))
 
     def set_inputs(self, u: np.ndarray) -> None:
         """Change the (held) inputs at the current time and re-check the modes."""
@@ -422,10 +456,12 @@ class Simulator:
     def _integrate_with_energy(
         self, tools: _ModeTools, h: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        n_comp = len(tools.dae.energy_names)
         if tools.integrator is None or h <= 0.0:
-            flows = self.energy_by_component()[2:4, :] * max(h, 0.0)
-            return self.x.copy(), self.z.copy(), flows
+            h = max(h, 0.0)
+            flows = self.energy_by_component()[2:4, :].ravel(order="F") * h
+            names = self.options.integrated_signals
+            signals = self.measure(names) * h if names else np.zeros(0)
+            return self.x.copy(), self.z.copy(), np.concatenate([flows, signals])
         try:
             x1, z1, q = tools.step(self.x, self.z, np.concatenate([self.u, self.p, [h]]))  # type: ignore[misc]
         except RuntimeError as exc:
@@ -434,7 +470,6 @@ class Simulator:
                 f"{self.modes}; state at start {self.state_dict()}: "
                 f"{str(exc).splitlines()[-1] if str(exc) else exc!r}"
             ) from None
-        q = q.reshape((2, n_comp), order="F")
         if not np.all(np.isfinite(x1)):
             raise SimulationError(
                 f"state became non-finite after t = {self.t:.9g} s in mode {self.modes}; "
@@ -459,7 +494,7 @@ class Simulator:
             obs_end = tools.observed(x1, z1, self.u, self.p)
             crossing = self._crossings(tools, obs_end)
             if not crossing:
-                self.energy_integral += q1
+                self._accumulate(q1)
                 self.t, self.x, self.z = (t_end if H >= t_end - self.t else self.t + H), x1, z1
                 self._obs = obs_end
                 continue
@@ -467,7 +502,7 @@ class Simulator:
                 (self._locate(tools, i, H, (x1, z1, q1), obs_end) for i in crossing),
                 key=lambda hit: hit[0],
             )
-            self.energy_integral += q_s
+            self._accumulate(q_s)
             self.t, self.x, self.z = self.t + h_star, x_s, z_s
             self._obs = None
             self._enter(None, cause="guard", in_mode=True)
