@@ -287,7 +287,7 @@ def build_control_model(
     params: Mapping[str, float] | None = None,
     variant: str = "open",
     *,
-    brake_fade_speed: float = 0.05,
+    brake_fade_speed: float = 0.3,
     phi_full_load: float = 1.1,
     full_load_throttle: float = 0.95,
 ) -> ControlModel:
@@ -302,11 +302,12 @@ def build_control_model(
         ``"open"`` or ``"locked"`` lock-up clutch.
     brake_fade_speed
         Speed [m/s] below which the brake command fades out (``tanh(v/v_fade)``). The
-        plant's brake sticks at rest and holds the car; the sharper the fade, the closer
-        the model comes to that, so that the MPC releases the brake to pull away. At
-        0.3 m/s it predicted the brake to cost little at a standstill and held 0.1 of
-        pedal while launching (UDDS 0–60 s, throttle MPC: speed error 3.4 km/h at 20.8 s;
-        0.42 km/h at 0.05 m/s).
+        plant's brake sticks at rest; a sharper fade is closer to that, but the hill start
+        (5 % grade, throttle MPC) then depends on round-off: at 0.05 m/s its jerk moved
+        between 0.55 and 3.4 m/s³ under a change of the integrator's step control, at 0.3
+        it stays at 0.31 (the converged optimum). The price at 0.3: pulling away on the
+        flat, the MPC sees the brake as nearly free at rest and releases it late (UDDS
+        0–60 s: 3.4 km/h error at 20.8 s, RMS 0.35 km/h).
     phi_full_load, full_load_throttle
         The calibration's enrichment, smoothed over 0.01 of throttle [1].
 
