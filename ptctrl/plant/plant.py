@@ -64,6 +64,7 @@ class Plant:
         self._projections: dict[
             tuple[int, bytes], tuple[np.ndarray, np.ndarray, np.ndarray | None]
         ] = {}
+        self._expansions: dict[tuple[int, bytes], tuple[np.ndarray, np.ndarray] | bool] = {}
         self._solver_caches: dict[Hashable, dict] = {}
 
     # -- modes -----------------------------------------------------------------------
@@ -188,15 +189,7 @@ class Plant:
         mode (a plastic impact); states carrying no kinetic energy keep their values
         exactly. For a consistent ``x_full`` the result reproduces it.
         """
-        key = (id(dae), p.tobytes())
-        entry = self._projections.get(key)
-        if entry is None:
-            T = dae.expand_matrix(p)
-            entry = (self._projection_matrix(dae, p), T, _selection(T))
-            if len(self._projections) > 512:  # long hybrid runs: bounded memory
-                self._projections.clear()
-            self._projections[key] = entry
-        P, T, selection = entry
+        P, T, selection = self._projection_entry(dae, p)
         if selection is not None:
             # a consistent state (e.g. a locked clutch that starts to slip) is taken over
             # bit for bit: the metric's projection is exact only to its conditioning (a
@@ -206,6 +199,39 @@ class Plant:
             if np.all(np.abs(T @ x - x_full) <= 1e-12 * (1.0 + np.abs(x_full))):
                 return x.copy()
         return P @ x_full
+
+    def _projection_entry(
+        self, dae: ModeDae, p: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(projection matrix, expansion matrix, selection rows) of a mode, cached."""
+        key = (id(dae), p.tobytes())
+        entry = self._projections.get(key)
+        if entry is None:
+            T = dae.expand_matrix(p)
+            entry = (self._projection_matrix(dae, p), T, _selection(T))
+            if len(self._projections) > 512:  # long hybrid runs: bounded memory
+                self._projections.clear()
+            self._projections[key] = entry
+        return entry
+
+    def expand_state(self, x: np.ndarray, dae: ModeDae, p: np.ndarray) -> np.ndarray:
+        """Full state of the mode state ``x`` (``dae.expand``) by the mode's affine map:
+        merged shafts are fixed ratios of the kept ones, so an event pays a matrix product
+        instead of a CasADi call. A mode that expands nonlinearly keeps the function."""
+        key = (id(dae), p.tobytes())
+        affine = self._expansions.get(key)
+        if affine is None:
+            T = self._projection_entry(dae, p)[1]
+            offset = np.array(dae.expand(np.zeros(x.size), p)).ravel()
+            exact = np.array(dae.expand(x, p)).ravel()
+            affine = (T, offset) if np.allclose(T @ x + offset, exact, rtol=1e-12) else False
+            if len(self._expansions) > 512:  # long hybrid runs: bounded memory
+                self._expansions.clear()
+            self._expansions[key] = affine
+        if affine is False:
+            return np.array(dae.expand(x, p)).ravel()
+        T, offset = affine  # type: ignore[misc]
+        return T @ x + offset
 
     def _projection_matrix(self, dae: ModeDae, p: np.ndarray) -> np.ndarray:
         """The linear map ``x_full -> x`` of :meth:`project_state` (per mode and ``p``)."""

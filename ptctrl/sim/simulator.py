@@ -23,6 +23,7 @@ from ptctrl.plant.dae import ModeDae
 from ptctrl.plant.plant import Plant
 from ptctrl.sim.buffered import BufferedFunction
 from ptctrl.sim.compiled import compiled_function, compiled_integrator, compiler_available
+from ptctrl.sim.options import Event, SolverOptions
 
 __all__ = ["Event", "Simulator", "SolverOptions"]
 
@@ -33,104 +34,23 @@ APPROACH_MIN_S = 1e-4
 APPROACH_MARGIN = 1e-3
 
 
-@dataclass(frozen=True)
-class SolverOptions:
-    """Integration and event settings.
-
-    Parameters
-    ----------
-    rtol, atol
-        Relative and absolute integration tolerances (on SI states).
-    guard_tol
-        A guard within ``guard_tol`` of zero counts as on its boundary; its rate then
-        decides whether the mode holds.
-    boundary_lookahead
-        Time [s] over which a guard on its boundary must be carried below ``-guard_tol`` by
-        its rate to count as violated now. A slower departure is left to the crossing
-        detection of the next step. Without it a grazing transition chatters: a clutch whose
-        transmitted torque reaches its capacity has zero relative acceleration at that
-        instant, so slip and stick both see a rate of round-off size and each one rejects
-        itself.
-    event_time_tol
-        Width [s] to which an event time is bracketed.
-    max_event_iterations
-        Mode switches allowed at one instant before the simulation reports chattering.
-    max_num_steps
-        Internal integrator steps allowed per call.
-    max_events_per_advance
-        Guard events allowed in one :meth:`Simulator.advance` call before it reports Zeno
-        behaviour.
-    method
-        ``"bdf"`` (stiff: BDF with Newton, the default) or ``"adams"`` (Adams–Moulton with
-        functional iteration, no Jacobian: for pure ODEs that are only mildly stiff, e.g.
-        the crank-angle engine, whose burning cylinder makes the Newton iteration of BDF
-        stall). IDAS (DAEs) always uses BDF.
-    integrated_signals
-        Signals (paths) integrated exactly alongside the energies, as quadratures of the
-        integrator: e.g. ``("engine.fuel_rate",)`` for the fuel mass of a crank-angle
-        engine, whose fuel flow pulses once per induction stroke and cannot be integrated
-        from samples (:attr:`Simulator.signal_integral`,
-        :meth:`~ptctrl.sim.SimulationResult.integral`).
-    jit
-        Compile each mode's integrator to machine code (about twice as fast per step;
-        ~0.5 s to compile a mode the first time, then loaded from the disk cache of
-        :mod:`ptctrl.sim.compiled`). Ignored when no C compiler is found.
-    """
-
-    rtol: float = 1e-8
-    atol: float = 1e-10
-    guard_tol: float = 1e-8
-    boundary_lookahead: float = 1e-6
-    event_time_tol: float = 1e-10
-    max_event_iterations: int = 20
-    max_num_steps: int = 100_000
-    max_events_per_advance: int = 1000
-    method: str = "bdf"
-    integrated_signals: tuple[str, ...] = ()
-    jit: bool = False
-
-    def __post_init__(self) -> None:
-        if self.method not in ("bdf", "adams"):
-            raise SimulationError(
-                f"SolverOptions.method must be 'bdf' or 'adams', not {self.method!r}"
-            )
-        if not self.boundary_lookahead >= 0.0:
-            raise SimulationError(
-                f"SolverOptions.boundary_lookahead must be >= 0 s, not {self.boundary_lookahead!r}"
-            )
-
-
-@dataclass(frozen=True)
-class Event:
-    """A mode switch: at time ``t`` the mode variable ``path`` went ``before -> after``."""
-
-    t: float
-    path: str
-    before: str
-    after: str
-    cause: str
-
-
 @dataclass
 class _ModeTools:
+    """Compiled functions of one mode combination; the hot calls go through buffers."""
+
     dae: ModeDae
-    integrator: ca.Function
-    guards: ca.Function
-    guard_rate: ca.Function
-    signals: ca.Function
-    energy: ca.Function
-    z_solver: ca.Function | None
-    observe: ca.Function | None = None
-    resets: ca.Function | None = None
-    n_guards: int = 0
+    #: guards then their rates, in one call
+    observe: BufferedFunction
+    resets: ca.Function
+    n_guards: int
+    #: the integrator ``(x0, z0, p) -> (xf, zf, qf)``
+    step: BufferedFunction | None
+    z_solver: ca.Function | None = None
     cache: dict[str, object] = field(default_factory=dict)
-    #: the integrator and the observation through their buffers (the hot calls)
-    step: BufferedFunction | None = None
-    observe_buffered: BufferedFunction | None = None
 
     def observed(self, x: np.ndarray, z: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Guards then guard rates at ``(x, z, u, p)``."""
-        return self.observe_buffered(x, z, u, p)[0]  # type: ignore[misc]
+        return self.observe(x, z, u, p)[0]
 
 
 class Simulator:
@@ -243,19 +163,13 @@ class Simulator:
                 self.compile_time_s += seconds
         return _ModeTools(
             dae=dae,
-            integrator=integrator,  # type: ignore[arg-type]
-            guards=ca.Function("guards", args, [g], names, ["g"]),
-            guard_rate=ca.Function("guard_rate", args, [rate], names, ["rate"]),
-            signals=dae.signals,
-            energy=dae.energy,
-            z_solver=z_solver,
-            observe=observe,
+            observe=BufferedFunction(observe),
             resets=resets,
             n_guards=g.numel(),
             step=None
             if integrator is None
             else BufferedFunction(integrator, inputs=("x0", "z0", "p"), outputs=("xf", "zf", "qf")),
-            observe_buffered=BufferedFunction(observe),
+            z_solver=z_solver,
         )
 
     def _integrated_expr(self, dae: ModeDae) -> ca.SX:
@@ -299,24 +213,7 @@ class Simulator:
 
     def full_state(self) -> np.ndarray:
         """Current state as the mode-independent full vector."""
-        return self._expand(self.tools(), self.x)
-
-    def _expand(self, tools: _ModeTools, x: np.ndarray) -> np.ndarray:
-        """Mode state -> full state: an affine map for given parameters (merged shafts are
-        fixed ratios of the kept ones), cached per mode so that an event pays a product."""
-        key = ("expand", self.p.tobytes())
-        affine = tools.cache.get(key)
-        if affine is None:
-            offset = np.array(tools.dae.expand(np.zeros(x.size), self.p)).ravel()
-            T = tools.dae.expand_matrix(self.p)
-            exact = np.array(tools.dae.expand(x, self.p)).ravel()
-            # a component may expand nonlinearly: then keep evaluating the function
-            affine = (T, offset) if np.allclose(T @ x + offset, exact, rtol=1e-12) else False
-            tools.cache[key] = affine
-        if affine is False:
-            return np.array(tools.dae.expand(x, self.p)).ravel()
-        T, offset = affine  # type: ignore[misc]
-        return T @ x + offset
+        return self.plant.expand_state(self.x, self.tools().dae, self.p)
 
     def state_dict(self) -> dict[str, float]:
         """Current full state by name (for messages and users)."""
@@ -395,7 +292,7 @@ class Simulator:
             switches = self._violated(tools)
             if not switches:
                 return
-            x_full = self._expand(tools, self.x)
+            x_full = self.plant.expand_state(self.x, tools.dae, self.p)
             visited.append(dict(self.modes))
             for key, target in switches.items():
                 self.events.append(Event(self.t, key, self.modes[key], target, cause))
@@ -419,7 +316,7 @@ class Simulator:
         self.z = self._solve_z(tools, self.x, z_guess)
         info = tools.dae.reset_info
         if info and any(f"{c}.{m}" in changed for c, m, _ in info):
-            values = tools.resets(self.x, self.z, self.u, self.p).full().ravel()  # type: ignore[misc]
+            values = tools.resets(self.x, self.z, self.u, self.p).full().ravel()
             for (comp, mode, path), value in zip(info, values, strict=True):
                 if f"{comp}.{mode}" in changed:
                     self.x[tools.dae.x_names.index(path)] = value
@@ -456,7 +353,7 @@ class Simulator:
     def _integrate_with_energy(
         self, tools: _ModeTools, h: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if tools.integrator is None or h <= 0.0:
+        if tools.step is None or h <= 0.0:
             h = max(h, 0.0)
             flows = self.energy_by_component()[2:4, :].ravel(order="F") * h
             names = self.options.integrated_signals
@@ -586,7 +483,7 @@ class Simulator:
     # -- observation ---------------------------------------------------------------------------
     def signals(self) -> np.ndarray:
         """Every named signal at the current time."""
-        return self.tools().signals(self.x, self.z, self.u, self.p).full().ravel()
+        return self.tools().dae.signals(self.x, self.z, self.u, self.p).full().ravel()
 
     def measure(self, names: tuple[str, ...]) -> np.ndarray:
         """The signals ``names`` at the current time (a small compiled function per mode)."""
@@ -603,7 +500,7 @@ class Simulator:
     def energy(self) -> np.ndarray:
         """[kinetic J, potential J, dissipated W, supplied W] at the current time."""
         tools = self.tools()
-        return np.array(tools.energy(self.x, self.z, self.u, self.p)).ravel()
+        return np.array(tools.dae.energy(self.x, self.z, self.u, self.p)).ravel()
 
     def energy_by_component(self) -> np.ndarray:
         """(4, n_components): the same four quantities per component."""
