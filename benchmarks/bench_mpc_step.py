@@ -3,7 +3,7 @@
 A real-time-iteration closed loop on UDDS 18–48 s (the first launch and hill) records the
 problem of every sample (measured state, cycle preview, gear preview, warm start from the
 shifted previous solution); each solver then solves the recorded instances from the same
-warm start (:mod:`ptctrl.mpc.benchmarking`). Figures per solver: solve-time p50/p95/p99/max
+warm start (:mod:`ptctrl.evaluation.benchmarking`). Figures per solver: solve-time p50/p95/p99/max
 [ms], the share of successful solves, and the median relative difference of the plan's
 cost (controls re-simulated on the model) from the best cost any solver found for the
 instance. The sample period is 100 ms; compiled code is cached after the first run.
@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from run import Figure
 
-from ptctrl.mpc.benchmarking import sample_problems, time_solver
+from ptctrl.evaluation.benchmarking import sample_problems, time_solver
 
 RTI = ("rti-hpipm", "rti-qpoases", "rti-osqp")
 FULL = ("sqp-gn-hpipm", "ipopt", "sqp-qpoases", "fatrop")

@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 from run import Figure
 
-from ptctrl.mpc.benchmarking import plan_cost, sample_problems, time_solver
+from ptctrl.evaluation.benchmarking import plan_cost, sample_problems, time_solver
 from ptctrl.mpc.solvers import make_solver
 
 

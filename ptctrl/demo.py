@@ -26,7 +26,7 @@ def _controllers(cycle, params):  # type: ignore[no-untyped-def]
 
     out = {"baseline": baseline_controller(cycle, params)}
     try:
-        from ptctrl.mpc.registry import ControllerContext, make_controller
+        from ptctrl.evaluation.registry import ControllerContext, make_controller
     except ImportError:  # the MPC layer is optional for the demo
         return out
     out["throttle-mpc"] = make_controller(

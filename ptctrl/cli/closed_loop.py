@@ -19,7 +19,7 @@ examples:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from ptctrl.mpc.registry import CONTROLLERS, PLANTS
+    from ptctrl.evaluation.registry import CONTROLLERS, PLANTS
     from ptctrl.mpc.solvers import SOLVERS
 
     parser = subparsers.add_parser(
@@ -49,7 +49,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ptctrl.cycles import load_cycle
-    from ptctrl.mpc.runner import grade_rad, run_closed_loop
+    from ptctrl.evaluation.runner import grade_rad, run_closed_loop
 
     cycle = load_cycle(args.cycle)
     if args.start is not None or args.duration is not None:

@@ -46,7 +46,7 @@ def register_closed_loop(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ptctrl.cycles import load_cycle
-    from ptctrl.mpc.registry import ControllerContext, make_controller
+    from ptctrl.evaluation.registry import ControllerContext, make_controller
     from ptctrl.powertrain import build_powertrain, default_parameters, run_cycle
     from ptctrl.reports.closed_loop_report import write_closed_loop_report
 

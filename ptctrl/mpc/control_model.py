@@ -39,7 +39,7 @@ any ``w_s`` is an equilibrium), so Newton jumps to a spurious no-flow root whene
 flow reverses — exactly at tip-in after coasting. The linearly implicit Euler step
 ``z⁺ = z + h (I − h ∂f_z/∂z)⁻¹ f_z`` behaves like a damped Newton step where the
 dynamics are fast and like the true (slow, neutral) dynamics where they are not.
-:func:`ptctrl.mpc.validation.compare_with_plant` measures the error against the full
+:func:`ptctrl.evaluation.validation.compare_with_plant` measures the error against the full
 hybrid plant.
 """
 

@@ -431,7 +431,7 @@ def road_load(params: Mapping[str, float]) -> tuple[float, tuple[float, float]]:
 
 def from_context(ctx: Any) -> DpController:
     """Registry factory: the DP optimum of ``ctx.cycle`` replayed by a
-    :class:`DpController` (:class:`~ptctrl.mpc.registry.ControllerContext`), with the
+    :class:`DpController` (:class:`~ptctrl.evaluation.registry.ControllerContext`), with the
     baseline driver's pedals and the slip-controlled lock-up on the model's converter
     characteristic (as the shift MPC's).
 

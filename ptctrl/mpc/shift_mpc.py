@@ -557,7 +557,7 @@ class ShiftMpc:
 
 def from_context(ctx: Any) -> ShiftMpc:
     """Registry factory: a :class:`ShiftMpc` for a
-    :class:`~ptctrl.mpc.registry.ControllerContext`.
+    :class:`~ptctrl.evaluation.registry.ControllerContext`.
 
     Options: ``gear_method``, ``throttle``, ``horizon_s``, ``max_shifts`` (see
     :class:`ShiftMpcSettings`), ``costs`` (dict of :class:`~ptctrl.mpc.dp.DpSettings`

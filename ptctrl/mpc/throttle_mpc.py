@@ -304,7 +304,7 @@ class ThrottleMpc:
 
 def from_context(ctx: Any) -> ThrottleMpc:
     """Registry factory: a :class:`ThrottleMpc` for a
-    :class:`~ptctrl.mpc.registry.ControllerContext`.
+    :class:`~ptctrl.evaluation.registry.ControllerContext`.
 
     Options: ``solver`` (name), ``horizon`` (stages), ``weights`` (dict of
     :class:`~ptctrl.mpc.problem.Weights` fields), ``max_iter``.

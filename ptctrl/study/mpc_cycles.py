@@ -94,7 +94,7 @@ def run_row(
     plant: str = "mvem",
 ) -> tuple[dict[str, Any], Any]:
     """Run one controller on one cycle (on ``plant``): ``(table row, ClosedLoopRun)``."""
-    from ptctrl.mpc.runner import run_closed_loop
+    from ptctrl.evaluation.runner import run_closed_loop
 
     run = run_closed_loop(
         controller, cycle, plant=plant, params=params, dt=DT, options=dict(options or {})
@@ -322,7 +322,7 @@ def plan_figure(plan: Any, cycle: DriveCycle) -> Any:
 
 
 def _run(ctx: StudyContext) -> StudyOutput:
-    from ptctrl.mpc.registry import CONTROLLERS as known
+    from ptctrl.evaluation.registry import CONTROLLERS as known
     from ptctrl.powertrain import default_parameters
 
     params = default_parameters(overrides=dict(ctx.params))

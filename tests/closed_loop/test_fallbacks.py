@@ -6,7 +6,7 @@ import pytest
 
 from ptctrl.cycles import DriveCycle
 from ptctrl.mpc.problem import MpcProblem
-from ptctrl.mpc.runner import run_closed_loop
+from ptctrl.evaluation.runner import run_closed_loop
 from ptctrl.mpc.solvers import SolveResult
 from ptctrl.mpc.throttle_mpc import ThrottleMpc
 from ptctrl.powertrain import default_parameters, run_cycle

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from ptctrl.cycles import load_cycle
-from ptctrl.mpc.runner import run_closed_loop
+from ptctrl.evaluation.runner import run_closed_loop
 
 
 @pytest.mark.slow

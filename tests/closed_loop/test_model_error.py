@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from ptctrl.cycles import load_cycle
-from ptctrl.mpc.runner import run_closed_loop
-from ptctrl.mpc.validation import compare_with_plant
+from ptctrl.evaluation.runner import run_closed_loop
+from ptctrl.evaluation.validation import compare_with_plant
 
 pytestmark = pytest.mark.integration
 

@@ -1,6 +1,6 @@
 """Closed-loop regression against the golden KPIs (tests/closed_loop/golden/*.json).
 
-Regenerate on purpose with ``python -m ptctrl.mpc.goldens --regenerate`` (prints the diff).
+Regenerate on purpose with ``python -m ptctrl.evaluation.goldens --regenerate`` (prints the diff).
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from ptctrl.mpc.goldens import SCENARIOS, compare, golden_record, run_scenario
-from ptctrl.mpc.goldens import load_golden as _load_golden
+from ptctrl.evaluation.goldens import SCENARIOS, compare, golden_record, run_scenario
+from ptctrl.evaluation.goldens import load_golden as _load_golden
 
 #: The goldens next to this file (the installed package may not sit in the repository).
 GOLDEN = Path(__file__).resolve().parent / "golden"

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from ptctrl.cycles import load_cycle
-from ptctrl.mpc.runner import run_closed_loop
+from ptctrl.evaluation.runner import run_closed_loop
 from ptctrl.powertrain import build_powertrain, default_parameters, standstill_state
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]

@@ -11,9 +11,9 @@ from ptctrl.controllers import ShiftSchedule
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.control_model import build_control_model, gear_parameters
 from ptctrl.mpc.estimation import ExtendedKalmanFilter, FullStateFeedback
-from ptctrl.mpc.goldens import compare
-from ptctrl.mpc.kpi import percentiles_ms
-from ptctrl.mpc.registry import CONTROLLERS, ControllerContext, make_controller
+from ptctrl.evaluation.goldens import compare
+from ptctrl.evaluation.kpi import percentiles_ms
+from ptctrl.evaluation.registry import CONTROLLERS, ControllerContext, make_controller
 from ptctrl.mpc.throttle_mpc import predicted_gears
 from ptctrl.powertrain import default_parameters
 

@@ -99,7 +99,7 @@ def test_rti_iterated_reaches_the_ipopt_optimum(instance, optimum):
 
 def test_rti_steps_from_re_simulated_plans_converge_to_the_optimum(instance, optimum):
     tr, w0, p = instance
-    from ptctrl.mpc.benchmarking import plan_cost
+    from ptctrl.evaluation.benchmarking import plan_cost
 
     rti, best = make_solver(tr, "rti-hpipm"), optimum
     X0, P = p[: tr.nX] * tr.scale, tr.stage_parameters(p)

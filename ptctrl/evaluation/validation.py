@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ptctrl.mpc.control_model import build_control_model, gear_parameters
-from ptctrl.mpc.runner import ClosedLoopRun
+from ptctrl.evaluation.runner import ClosedLoopRun
 
 __all__ = ["ModelError", "compare_with_plant"]
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ptctrl.cycles import DriveCycle, load_cycle
-from ptctrl.mpc.kpi import percentiles_ms
+from ptctrl.evaluation.kpi import percentiles_ms
 from ptctrl.mpc.problem import MpcProblem
 from ptctrl.mpc.solvers import make_solver
 from ptctrl.mpc.throttle_mpc import ThrottleMpc

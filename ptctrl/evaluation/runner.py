@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ptctrl.cycles import DriveCycle
-from ptctrl.mpc.kpi import MpcKpis, closed_loop_kpis
-from ptctrl.mpc.registry import ControllerContext, make_controller, plant_spec
+from ptctrl.evaluation.kpi import MpcKpis, closed_loop_kpis
+from ptctrl.evaluation.registry import ControllerContext, make_controller, plant_spec
 from ptctrl.sim import ClosedLoopResult, Controller, SolverOptions, simulate_closed_loop
 
 if TYPE_CHECKING:
@@ -95,11 +95,11 @@ def run_closed_loop(
     Parameters
     ----------
     controller
-        Name in :data:`ptctrl.mpc.registry.CONTROLLERS`.
+        Name in :data:`ptctrl.evaluation.registry.CONTROLLERS`.
     cycle
         Reference trace.
     plant
-        Name in :data:`ptctrl.mpc.registry.PLANTS`.
+        Name in :data:`ptctrl.evaluation.registry.PLANTS`.
     params
         Overrides of the default parameters (by path); the plant and the controller's
         models both use them (with the multi-cycle plant, the models keep the mean-value

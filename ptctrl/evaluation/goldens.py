@@ -1,6 +1,6 @@
 """Golden closed-loop scenarios: short runs whose KPIs are kept as JSON with tolerances.
 
-``python -m ptctrl.mpc.goldens --regenerate`` reruns every scenario, rewrites
+``python -m ptctrl.evaluation.goldens --regenerate`` reruns every scenario, rewrites
 ``tests/closed_loop/golden/<scenario>.json`` and prints what changed; without
 ``--regenerate`` it only compares. Tolerances are per field: wide enough for
 floating-point and solver-timing noise (the closed loop is deterministic apart from
@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ptctrl.cycles import DriveCycle, load_cycle
-from ptctrl.mpc.runner import ClosedLoopRun, grade_rad, run_closed_loop
+from ptctrl.evaluation.runner import ClosedLoopRun, grade_rad, run_closed_loop
 
 __all__ = [
     "GOLDEN_DIR",
@@ -168,7 +168,7 @@ def _diff(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> list[str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Compare the scenarios with their goldens, or ``--regenerate`` them (prints the diff)."""
-    parser = argparse.ArgumentParser(prog="python -m ptctrl.mpc.goldens", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m ptctrl.evaluation.goldens", description=__doc__)
     parser.add_argument("--regenerate", action="store_true", help="rewrite the golden files")
     parser.add_argument("--only", action="append", choices=sorted(SCENARIOS), help="scenario")
     parser.add_argument("--dir", type=Path, default=None, help="golden folder")
