@@ -77,6 +77,7 @@ nav:
   - Installation: installation.md
   - Quick start: quickstart.md
   - Concepts:
+      - Architecture: concepts/architecture.md
       - Flanges and sign conventions: concepts/flanges-and-signs.md
       - Rigid couplings and state selection: concepts/rigid-couplings-and-state-selection.md
       - Modes and events: concepts/modes-and-events.md
