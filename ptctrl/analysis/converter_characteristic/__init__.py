@@ -28,61 +28,55 @@ Definitions (SI): torque ratio ``TR = −τ_t/τ_p``; capacity factor
 ``K = w_p/√|τ_p|`` [rad/s/√(N·m)] (``|τ_p|`` so that it is defined in overrun, where
 ``τ_p < 0``); efficiency = output/input power, i.e. ``η = TR·SR`` in drive (``SR < 1``)
 and ``η = 1/(TR·SR)`` in overrun (``SR > 1``, the turbine drives the pump).
+
+Modules: :mod:`~ptctrl.analysis.converter_characteristic.trim` (the batched steady
+states), :mod:`~ptctrl.analysis.converter_characteristic.characteristic` (one converter's
+characteristic) and :mod:`~ptctrl.analysis.converter_characteristic.sensitivity` (many
+converters' characteristics, one parameter scaled at a time).
 """
 
 from __future__ import annotations
 
-# this package's public names (``__all__``), and its constants used by the studies and
-# benchmarks (re-exported ``as`` themselves)
-from ptctrl.analysis.converter_characteristic.characteristic import converter_characteristic
-from ptctrl.analysis.converter_characteristic.constants import (
-    CONVERTER as CONVERTER,
-)
-from ptctrl.analysis.converter_characteristic.constants import (
+from ptctrl.analysis.converter_characteristic.characteristic import (
     DEFAULT_FORWARD_SPEED_RATIOS,
     DEFAULT_REVERSE_SPEED_RATIOS,
-    SENSITIVITY_LEVELS,
-    SENSITIVITY_PARAMETERS,
     UNSOLVABLE_BAND,
-)
-from ptctrl.analysis.converter_characteristic.constants import (
-    PARAMETER_LABELS as PARAMETER_LABELS,
-)
-from ptctrl.analysis.converter_characteristic.constants import (
-    PUMP_SPEED as PUMP_SPEED,
-)
-from ptctrl.analysis.converter_characteristic.constants import (
-    STATOR_MODE as STATOR_MODE,
-)
-from ptctrl.analysis.converter_characteristic.constants import (
-    STATOR_MODES as STATOR_MODES,
-)
-from ptctrl.analysis.converter_characteristic.constants import (
-    THESIS_FIGURES as THESIS_FIGURES,
-)
-from ptctrl.analysis.converter_characteristic.constants import (
-    TURBINE_SPEED as TURBINE_SPEED,
-)
-from ptctrl.analysis.converter_characteristic.results import (
     ConverterCharacteristic,
-    ModeSolution,
-    SteadyStates,
+    converter_characteristic,
 )
 from ptctrl.analysis.converter_characteristic.sensitivity import (
+    PARAMETER_LABELS,
+    SENSITIVITY_LEVELS,
+    SENSITIVITY_PARAMETERS,
+    THESIS_FIGURES,
     SensitivityResult,
     converter_sensitivity,
 )
 from ptctrl.analysis.converter_characteristic.trim import (
+    CONVERTER,
+    PUMP_SPEED,
+    STATOR_MODE,
+    STATOR_MODES,
+    TURBINE_SPEED,
     ConverterTrimBatch,
+    ModeSolution,
+    SteadyStates,
     clear_trim_cache,
     trim_batch,
 )
 
 __all__ = [
+    "CONVERTER",
     "DEFAULT_FORWARD_SPEED_RATIOS",
     "DEFAULT_REVERSE_SPEED_RATIOS",
+    "PARAMETER_LABELS",
+    "PUMP_SPEED",
     "SENSITIVITY_LEVELS",
     "SENSITIVITY_PARAMETERS",
+    "STATOR_MODE",
+    "STATOR_MODES",
+    "THESIS_FIGURES",
+    "TURBINE_SPEED",
     "UNSOLVABLE_BAND",
     "ConverterCharacteristic",
     "ConverterTrimBatch",

@@ -15,31 +15,47 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ptctrl.analysis.converter_characteristic.characteristic import (
-    _brackets,
-    _characteristic_from,
-    _converter_values,
-    _derived,
-)
-from ptctrl.analysis.converter_characteristic.checks import (
-    _check_pump_speed,
-    _check_speed_ratios,
-    _fmt_list,
-)
-from ptctrl.analysis.converter_characteristic.constants import (
-    CONVERTER,
     DEFAULT_FORWARD_SPEED_RATIOS,
-    SENSITIVITY_LEVELS,
-    SENSITIVITY_PARAMETERS,
     UNSOLVABLE_BAND,
+    ConverterCharacteristic,
+    characteristic_from_states,
+    characteristic_quantities,
+    check_pump_speed,
+    check_speed_ratios,
+    coupling_bracket,
+    format_values,
 )
-from ptctrl.analysis.converter_characteristic.plotting import plot_sensitivity
-from ptctrl.analysis.converter_characteristic.results import ConverterCharacteristic
-from ptctrl.analysis.converter_characteristic.trim import trim_batch
+from ptctrl.analysis.converter_characteristic.trim import CONVERTER, trim_batch
 from ptctrl.errors import OperatingPointError, ParameterError
 
 if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
+
+
+#: Parameters and relative levels of the thesis's sensitivity study (§3.2).
+SENSITIVITY_PARAMETERS = ("A", "r_p", "r_t", "r_s", "alpha_t", "alpha_s")
+SENSITIVITY_LEVELS = (-0.5, -0.2, -0.1, 0.1, 0.2, 0.5)
+
+#: Labels of the sensitivity parameters for plots.
+PARAMETER_LABELS = {
+    "A": "flow area A",
+    "r_p": "pump radius r_p",
+    "r_t": "turbine radius r_t",
+    "r_s": "stator radius r_s",
+    "alpha_t": "turbine exit angle α_t",
+    "alpha_s": "stator exit angle α_s",
+}
+
+#: Thesis figure numbers (efficiency, capacity factor) of each sensitivity parameter.
+THESIS_FIGURES = {
+    "A": (13, 14),
+    "r_p": (15, 16),
+    "r_t": (17, 18),
+    "r_s": (19, 20),
+    "alpha_t": (21, 22),
+    "alpha_s": (23, 24),
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,7 +185,49 @@ class SensitivityResult:
         -------
         matplotlib.figure.Figure
         """
-        return plot_sensitivity(self, parameter, quantity)
+        from matplotlib.figure import Figure
+
+        i = self._index(parameter)
+        name = self.parameters[i]
+        quantities = ("efficiency", "capacity_factor") if quantity is None else (quantity,)
+        for q in quantities:
+            if q not in ("efficiency", "capacity_factor"):
+                raise ParameterError(
+                    f"quantity must be 'efficiency' or 'capacity_factor', not {q!r}"
+                )
+        fig = Figure(figsize=(5.5 * len(quantities), 4.2), layout="constrained")
+        axes = np.atleast_1d(fig.subplots(1, len(quantities)))
+        labels = {
+            "efficiency": "efficiency η [-]",
+            "capacity_factor": "capacity factor K [rad/s/√(N·m)]",
+        }
+        colors = _level_colors(len(self.levels))
+        for ax, q in zip(axes, quantities, strict=True):
+            data = getattr(self, q)[i]
+            nominal = getattr(self.nominal, q)
+            for j, level in enumerate(self.levels):
+                label = f"{level:+.0%}"
+                if str(self.notes[i, j]).startswith("invalid parameter"):
+                    label += " (out of bounds)"
+                elif not np.any(np.isfinite(data[j])):
+                    label += " (no steady state)"
+                ax.plot(self.speed_ratio, data[j], color=colors[j], lw=1.2, label=label)
+            ax.plot(self.speed_ratio, nominal, color="k", lw=2.0, label="nominal")
+            ax.set_xlabel("speed ratio SR = w_t/w_p [-]")
+            ax.set_ylabel(labels[q])
+            ax.grid(True, alpha=0.3)
+            fig_no = THESIS_FIGURES.get(name, (None, None))[0 if q == "efficiency" else 1]
+            where = f" (cf. thesis Fig. 3.{fig_no})" if fig_no else ""
+            ax.set_title(f"{PARAMETER_LABELS.get(name, name)}{where}", fontsize=10)
+        axes[0].legend(fontsize=8, title="change")
+        return fig
+
+
+def _level_colors(n: int) -> list[Any]:
+    from matplotlib import colormaps
+
+    cmap = colormaps["coolwarm"]
+    return [cmap(x) for x in np.linspace(0.0, 1.0, n)] if n > 1 else [cmap(0.0)]
 
 
 def converter_sensitivity(
@@ -220,12 +278,12 @@ def converter_sensitivity(
     OperatingPointError
         Invalid speed ratios, or no steady state for the *nominal* converter.
     """
-    w_p = _check_pump_speed(w_p)
-    sr = _check_speed_ratios(DEFAULT_FORWARD_SPEED_RATIOS if speed_ratios is None else speed_ratios)
+    w_p = check_pump_speed(w_p)
+    sr = check_speed_ratios(DEFAULT_FORWARD_SPEED_RATIOS if speed_ratios is None else speed_ratios)
     if np.any(sr > 1.0):
         raise OperatingPointError(
             f"sensitivity speed ratios must be in the drive range (< {UNSOLVABLE_BAND[0]}); "
-            f"got {_fmt_list(sr[sr > 1.0])}"
+            f"got {format_values(sr[sr > 1.0])}"
         )
     batch = trim_batch(friction, reverse_angles, max_iter)
     p_nom = batch.parameter_vector(params)
@@ -268,7 +326,7 @@ def converter_sensitivity(
     # coupling points of all cases: one batched refinement
     brackets = np.array(
         [
-            _brackets(
+            coupling_bracket(
                 grid,
                 states.locked.values["tau_s"][group == c],
                 states.locked.converged[group == c],
@@ -285,7 +343,7 @@ def converter_sensitivity(
         np.array(case_p).T,
         tol=tol,
     )
-    derived = _derived(states.values, all_sr)
+    derived = characteristic_quantities(states.values, all_sr)
     shape = (n_case, n_col)
     eff = derived["efficiency"].reshape(shape)
     cap = derived["capacity_factor"].reshape(shape)
@@ -298,16 +356,16 @@ def converter_sensitivity(
     if not np.all(ok[0, : n_sr + 1]):
         bad = grid[: n_sr + 1][~ok[0, : n_sr + 1]]
         raise OperatingPointError(
-            f"no steady state of the nominal converter at speed ratio(s) {_fmt_list(bad)}"
+            f"no steady state of the nominal converter at speed ratio(s) {format_values(bad)}"
         )
     nominal_cols = np.arange(n_sr)
-    nominal = _characteristic_from(
+    nominal = characteristic_from_states(
         states,
         nominal_cols,
         coupling_point=coupling[0],
         stall={"torque_ratio": tr[0, stall_col], "capacity_factor": cap[0, stall_col]},
         w_p=w_p,
-        parameters=_converter_values(batch, p_nom),
+        parameters=batch.converter_values(p_nom),
     )
 
     def spread(arr: np.ndarray) -> np.ndarray:

@@ -9,24 +9,12 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from ptctrl.analysis.converter_characteristic.constants import (
-    _COUPLING_MAX_ITER,
-    _COUPLING_XTOL,
-    _NEWTON_ABSTOL,
-    _SIGNALS,
-    _W_REF,
-    CONVERTER,
-    PUMP_SPEED,
-    STATOR_MODE,
-    STATOR_MODES,
-    TURBINE_SPEED,
-)
-from ptctrl.analysis.converter_characteristic.results import ModeSolution, SteadyStates
 from ptctrl.errors import OperatingPointError
 from ptctrl.linearize.operating_point import TrimProblem
 from ptctrl.plant.converter.benches import (
@@ -38,6 +26,91 @@ from ptctrl.plant.converter.hydrodynamics import forward_branch, reverse_branch
 
 if TYPE_CHECKING:
     from ptctrl.plant.plant import Plant
+
+
+#: Component name of the converter in the test plant.
+CONVERTER = "converter"
+PUMP_SPEED = "converter.w_p"
+TURBINE_SPEED = "converter.w_t"
+STATOR_MODE = "converter.stator"
+STATOR_MODES = ("locked", "free")
+
+# signals read from the plant at every solution: short name -> signal path
+_SIGNALS = {
+    "w_p": PUMP_SPEED,
+    "w_t": TURBINE_SPEED,
+    "w_s": "converter.w_s",
+    "Q": "converter.Q",
+    "tau_s": "converter.tau_s",
+    "P_loss": "converter.P_loss",
+    "tau_p": PUMP_TORQUE,
+    "tau_t": TURBINE_TORQUE,
+}
+
+_W_REF = 100.0  # rad/s: pump speed at which tolerances are stated (they scale with w_p)
+_COUPLING_XTOL = 1e-10  # speed-ratio tolerance of the coupling-point refinement
+_COUPLING_MAX_ITER = 60
+_NEWTON_ABSTOL = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class ModeSolution:
+    """Batched steady states of one stator mode.
+
+    Attributes
+    ----------
+    mode
+        ``"locked"`` or ``"free"``.
+    converged
+        (N,) residual below tolerance, on the flow branch of the speed ratio.
+    residual
+        (N,) largest absolute steady-state residual (``inf`` where never solved).
+    values
+        Signals by short name (``w_p, w_t, w_s, Q, tau_s, P_loss, tau_p, tau_t``), (N,).
+    admissible_roots
+        (N,) number of closed-form flow roots on the branch's side with ``w_s >= 0``
+        (free mode; 2 flags a fold: the free steady state is not unique).
+    """
+
+    mode: str
+    converged: np.ndarray
+    residual: np.ndarray
+    values: dict[str, np.ndarray]
+    admissible_roots: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SteadyStates:
+    """Batched steady states with the stator mode chosen by the one-way clutch.
+
+    Attributes
+    ----------
+    speed_ratio, w_p
+        (N,) speed ratio and pump speed [rad/s] of each column.
+    mode
+        (N,) ``"locked"``, ``"free"`` or ``""`` (no valid steady state).
+    status
+        (N,) ``"ok"``, ``"no steady state"`` or ``"not unique"``.
+    values
+        Signals of the chosen mode by short name, (N,): NaN where ``mode == ""``; where
+        the point is ``"not unique"``, the solution on the branch continued from lower
+        speed ratios (the largest flow).
+    locked, free
+        The per-mode solutions.
+    """
+
+    speed_ratio: np.ndarray
+    w_p: np.ndarray
+    mode: np.ndarray
+    status: np.ndarray
+    values: dict[str, np.ndarray]
+    locked: ModeSolution
+    free: ModeSolution
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(N,) True where a unique valid steady state was found."""
+        return self.status == "ok"
 
 
 class ConverterTrimBatch:
@@ -175,6 +248,11 @@ class ConverterTrimBatch:
     def parameter_vector(self, params: Mapping[str, float] | None = None) -> np.ndarray:
         """The plant's parameter vector; :class:`ParameterError` naming a bad parameter."""
         return self.plant.parameter_vector(params)
+
+    def converter_values(self, p: np.ndarray) -> dict[str, float]:
+        """The converter's entries of a parameter vector ``p``, by path [SI]."""
+        prefix = f"{CONVERTER}."
+        return {n: float(v) for n, v in zip(self.p_names, p, strict=True) if n.startswith(prefix)}
 
     # -- closed-form guess -------------------------------------------------------------------
     def closed_form_guess(
