@@ -7,7 +7,6 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ptctrl.analysis.driveline_modes.constants import (
-    _OUTPUTS,
     ACCELERATION,
     CRUISE_SPEEDS_KMH,
     ENGINE_TORQUE,
@@ -18,12 +17,19 @@ from ptctrl.analysis.driveline_modes.constants import (
 from ptctrl.analysis.driveline_modes.estimate import two_inertia_estimate
 from ptctrl.analysis.driveline_modes.modal import modal_analysis
 from ptctrl.analysis.driveline_modes.operating_point import cruise_operating_point
-from ptctrl.analysis.driveline_modes.plant import _values, driveline_parameters, driveline_plant
+from ptctrl.analysis.driveline_modes.plant import (
+    driveline_parameters,
+    driveline_plant,
+    parameter_values,
+)
 from ptctrl.analysis.driveline_modes.results import DrivelineAnalysis, DrivelineCase
 from ptctrl.errors import PtctrlError
 from ptctrl.linearize.frequency import frequency_response
 from ptctrl.linearize.linearize import linearize
 from ptctrl.plant import Plant
+
+# outputs of the linear models: the acceleration, and the shaft torque and engine speed
+_OUTPUTS = (ACCELERATION, "drive_shaft.tau", "engine.w")
 
 
 def driveline_case(
@@ -52,7 +58,7 @@ def driveline_case(
         model,
         modes,
         response,
-        two_inertia_estimate(_values(plant, params), gear),
+        two_inertia_estimate(parameter_values(plant, params), gear),
     )
 
 

@@ -24,9 +24,6 @@ SHAFT_ENERGY_SHARE = 0.15
 #: Smallest participation of the energy-carrying states for a mechanical mode.
 MECHANICAL_PARTICIPATION = 0.5
 
-_OUTPUTS = (ACCELERATION, "drive_shaft.tau", "engine.w")
-_HELD_STATES = ("vehicle.s", "vehicle.h")
-
 
 def default_omega() -> np.ndarray:
     """Frequency grid of the responses: 0.05–50 Hz, 400 points [rad/s]."""

@@ -8,16 +8,18 @@ from collections.abc import Mapping
 import numpy as np
 
 from ptctrl.analysis.driveline_modes.constants import (
-    _HELD_STATES,
     ENGINE_TORQUE,
     GEARS,
     LOCKUP_CAPACITY,
     LOCKUP_STATES,
 )
-from ptctrl.analysis.driveline_modes.plant import _values
+from ptctrl.analysis.driveline_modes.plant import parameter_values
 from ptctrl.errors import OperatingPointError, PtctrlError
 from ptctrl.linearize.operating_point import OperatingPoint, TrimProblem
 from ptctrl.plant import Plant
+
+# held with the speed: they integrate it, so they are not steady at cruise
+_HELD_STATES = ("vehicle.s", "vehicle.h")
 
 
 def cruise_modes(gear: str, lockup: str, stator: str) -> dict[str, str]:
@@ -134,7 +136,7 @@ def cruise_operating_point(
     """
     if not (np.isfinite(speed_kmh) and speed_kmh > 0):
         raise PtctrlError(f"cruise speed must be positive, got {speed_kmh} km/h")
-    v = _values(plant, params)
+    v = parameter_values(plant, params)
     p = plant.parameter_vector(params)
     speed = speed_kmh / 3.6
     reasons = []

@@ -62,6 +62,7 @@ def driveline_parameters(overrides: Mapping[str, float] | None = None) -> Parame
     return base.with_overrides(dict(overrides))
 
 
-def _values(plant: Plant, params: Mapping[str, float]) -> dict[str, float]:
+def parameter_values(plant: Plant, params: Mapping[str, float]) -> dict[str, float]:
+    """Every parameter of ``plant`` by path: ``params`` over the declared defaults [SI]."""
     p = plant.parameter_vector(params)
     return dict(zip(plant.parameter_names, map(float, p), strict=True))
