@@ -1,18 +1,19 @@
 """Name → factory of the closed-loop controllers and plants (for the CLI and the studies).
 
-A new controller plugs in by adding one entry to :data:`CONTROLLERS` (a
-``"module:function"`` path, imported on use) or by calling :func:`register_controller`;
-the CLI (``ptctrl closed-loop --controller NAME``) and the golden scenarios need no change.
-A factory takes a :class:`ControllerContext` and returns any
-:class:`~ptctrl.sim.Controller`. Plants work the same way through :data:`PLANTS`.
+A new controller plugs in by adding one entry to :data:`CONTROLLERS` or by calling
+:func:`register_controller`; the CLI (``ptctrl closed-loop --controller NAME``) and the
+golden scenarios need no change. A factory takes a :class:`ControllerContext` and returns
+any :class:`~ptctrl.sim.Controller`, built through the controller's public constructor
+(the controllers know nothing of the harness). The factories import their controller
+when called, so that listing the names (the CLI's ``--help``) loads no MPC. Plants work
+the same way through :data:`PLANTS`.
 """
 
 from __future__ import annotations
 
 import functools
-import importlib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from ptctrl.cycles import DriveCycle
@@ -25,9 +26,14 @@ __all__ = [
     "PLANTS",
     "ControllerContext",
     "PlantSpec",
+    "baseline",
+    "dp",
+    "dp_mpc",
     "make_controller",
     "plant_spec",
     "register_controller",
+    "shift_mpc",
+    "throttle_mpc",
 ]
 
 
@@ -67,10 +73,109 @@ class PlantSpec:
     engine: str
 
 
-def _baseline(ctx: ControllerContext) -> Controller:
+def baseline(ctx: ControllerContext) -> Controller:
+    """The rule-based baseline (:func:`~ptctrl.powertrain.baseline_controller`)."""
     from ptctrl.powertrain import baseline_controller
 
     return baseline_controller(ctx.cycle, ctx.params)
+
+
+def throttle_mpc(ctx: ControllerContext) -> Controller:
+    """A :class:`~ptctrl.mpc.throttle_mpc.ThrottleMpc` on ``ctx``.
+
+    Options: ``solver`` (name), ``horizon`` (stages), ``weights`` (dict of
+    :class:`~ptctrl.mpc.problem.Weights` fields), ``max_iter``.
+    """
+    from ptctrl.mpc.problem import MpcProblem
+    from ptctrl.mpc.throttle_mpc import ThrottleMpc
+
+    opts = dict(ctx.options)
+    problem = MpcProblem(sample_time=ctx.dt)
+    changes = {k: opts[k] for k in ("solver", "horizon", "max_iter") if k in opts}
+    if changes:
+        problem = replace(problem, **changes)
+    if opts.get("weights"):
+        problem = problem.with_weights(**opts["weights"])
+    return ThrottleMpc(ctx.cycle, problem, params=dict(ctx.params), grade=ctx.grade)
+
+
+def _shift_mpc(ctx: ControllerContext, *, replay_dp: bool) -> Controller:
+    from ptctrl.mpc.dp import DpSettings, optimal_gears
+    from ptctrl.mpc.problem import MpcProblem
+    from ptctrl.mpc.quasi_static import cached_model
+    from ptctrl.mpc.shift_mpc import WEIGHTS, ShiftMpc, ShiftMpcSettings
+
+    opts = dict(ctx.options)
+    keys = ("gear_method", "throttle", "horizon_s", "max_shifts", "min_dwell_s")
+    settings = ShiftMpcSettings(
+        **{k: opts[k] for k in keys if k in opts},
+        costs=DpSettings(**dict(opts.get("costs", {}))),
+    )
+    problem = MpcProblem(sample_time=ctx.dt)
+    changes = {k: opts[k] for k in ("solver", "horizon", "max_iter") if k in opts}
+    if changes:
+        problem = replace(problem, **changes)
+    problem = problem.with_weights(**{**WEIGHTS, **dict(opts.get("weights", {}))})
+    model = cached_model(ctx.params, torque_reserve=settings.costs.torque_reserve)
+    replay = (
+        optimal_gears(ctx.cycle, model=model, settings=settings.costs, grade=ctx.grade)
+        if replay_dp
+        else None
+    )
+    return ShiftMpc(
+        ctx.cycle,
+        settings,
+        problem,
+        params=dict(ctx.params),
+        grade=ctx.grade,
+        model=model,
+        replay=replay,
+    )
+
+
+def shift_mpc(ctx: ControllerContext) -> Controller:
+    """A :class:`~ptctrl.mpc.shift_mpc.ShiftMpc` on ``ctx``.
+
+    Options: ``gear_method``, ``throttle``, ``horizon_s``, ``max_shifts``, ``min_dwell_s``
+    (see :class:`~ptctrl.mpc.shift_mpc.ShiftMpcSettings`), ``costs`` (dict of
+    :class:`~ptctrl.mpc.dp.DpSettings` fields), ``solver``, ``horizon``, ``max_iter`` and
+    ``weights`` of the throttle-MPC problem (over :data:`~ptctrl.mpc.shift_mpc.WEIGHTS`).
+    """
+    return _shift_mpc(ctx, replay_dp=False)
+
+
+def dp_mpc(ctx: ControllerContext) -> Controller:
+    """The DP optimum's gears and lock-up (:func:`~ptctrl.mpc.dp.optimal_gears` with the
+    ``costs`` option) replayed by a :class:`~ptctrl.mpc.shift_mpc.ShiftMpc` whose throttle
+    MPC drives: a like-for-like reference for the gear planner (options as
+    :func:`shift_mpc`)."""
+    return _shift_mpc(ctx, replay_dp=True)
+
+
+def dp(ctx: ControllerContext) -> Controller:
+    """The DP optimum of ``ctx.cycle`` replayed by a :class:`~ptctrl.mpc.dp.DpController`,
+    with the baseline driver's pedals and the slip-controlled lock-up on the quasi-static
+    model's converter characteristic (as the shift MPC's).
+
+    Options: ``settings`` (dict of :class:`~ptctrl.mpc.dp.DpSettings` fields), ``lead_s``.
+    """
+    from ptctrl.mpc.dp import DpController, DpSettings, optimal_gears, road_load
+    from ptctrl.mpc.lockup import LockupCommand
+    from ptctrl.mpc.quasi_static import cached_model
+
+    opts = dict(ctx.options)
+    settings = DpSettings(**dict(opts.get("settings", {})))
+    model = cached_model(ctx.params, torque_reserve=settings.torque_reserve)
+    plan = optimal_gears(ctx.cycle, model=model, settings=settings, grade=ctx.grade)
+    mass, road = road_load(ctx.params)
+    return DpController(
+        plan,
+        ctx.cycle,
+        mass,
+        road,
+        lockup=LockupCommand(converter=model.converter),
+        lead_s=float(opts.get("lead_s", 0.0)),
+    )
 
 
 def _mvem() -> Plant:
@@ -79,13 +184,13 @@ def _mvem() -> Plant:
     return build_powertrain("mvem")
 
 
-#: Controller name -> factory, or ``"module:function"`` imported on first use.
-CONTROLLERS: dict[str, Callable[[ControllerContext], Controller] | str] = {
-    "baseline": _baseline,
-    "throttle-mpc": "ptctrl.mpc.throttle_mpc:from_context",
-    "shift-mpc": "ptctrl.mpc.shift_mpc:from_context",
-    "dp": "ptctrl.mpc.dp:from_context",
-    "dp-mpc": "ptctrl.mpc.shift_mpc:dp_replay_from_context",
+#: Controller name -> factory.
+CONTROLLERS: dict[str, Callable[[ControllerContext], Controller]] = {
+    "baseline": baseline,
+    "throttle-mpc": throttle_mpc,
+    "shift-mpc": shift_mpc,
+    "dp": dp,
+    "dp-mpc": dp_mpc,
 }
 
 
@@ -109,13 +214,6 @@ def register_controller(name: str, factory: Callable[[ControllerContext], Contro
     CONTROLLERS[name] = factory
 
 
-def _resolve(entry: Callable[[ControllerContext], Controller] | str) -> Callable[..., Controller]:
-    if callable(entry):
-        return entry
-    module, _, attr = entry.partition(":")
-    return getattr(importlib.import_module(module), attr)  # type: ignore[no-any-return]
-
-
 def make_controller(name: str, ctx: ControllerContext) -> Controller:
     """The controller ``name`` for ``ctx``.
 
@@ -126,7 +224,7 @@ def make_controller(name: str, ctx: ControllerContext) -> Controller:
     """
     if name not in CONTROLLERS:
         raise PtctrlError(f"unknown controller '{name}'; known: {', '.join(CONTROLLERS)}")
-    return _resolve(CONTROLLERS[name])(ctx)
+    return CONTROLLERS[name](ctx)
 
 
 def plant_spec(name: str) -> PlantSpec:

@@ -109,7 +109,7 @@ def run_closed_loop(
     dt
         Controller period [s].
     options
-        Controller options (see the factory, e.g. :func:`ptctrl.mpc.throttle_mpc.from_context`).
+        Controller options (see the factory, e.g. :func:`ptctrl.evaluation.registry.throttle_mpc`).
     solver_options
         Plant integrator settings (default :func:`~ptctrl.powertrain.solver_defaults`).
     """

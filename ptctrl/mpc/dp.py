@@ -37,7 +37,7 @@ from ptctrl.controllers import Driver, DriverGains, EngineCalibration
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.lockup import LockupCommand
-from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain, cached_model
+from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain
 from ptctrl.sim.closed_loop import Action
 
 if TYPE_CHECKING:
@@ -49,7 +49,6 @@ __all__ = [
     "DpResult",
     "DpSettings",
     "bellman",
-    "from_context",
     "optimal_gears",
     "road_load",
     "sequence_fuel",
@@ -428,25 +427,3 @@ def road_load(params: Mapping[str, float]) -> tuple[float, tuple[float, float]]:
     f2 = 0.5 * float(params.get("vehicle.c_d", 0.35)) * float(params.get("vehicle.A_front", 2.58))
     return m, (f0, f2 * float(params.get("vehicle.rho_air", 1.2)))
 
-
-def from_context(ctx: Any) -> DpController:
-    """Registry factory: the DP optimum of ``ctx.cycle`` replayed by a
-    :class:`DpController` (:class:`~ptctrl.evaluation.registry.ControllerContext`), with the
-    baseline driver's pedals and the slip-controlled lock-up on the model's converter
-    characteristic (as the shift MPC's).
-
-    Options: ``settings`` (dict of :class:`DpSettings` fields), ``lead_s``.
-    """
-    opts = dict(ctx.options)
-    settings = DpSettings(**dict(opts.get("settings", {})))
-    model = cached_model(ctx.params, torque_reserve=settings.torque_reserve)
-    plan = optimal_gears(ctx.cycle, model=model, settings=settings, grade=ctx.grade)
-    mass, road = road_load(ctx.params)
-    return DpController(
-        plan,
-        ctx.cycle,
-        mass,
-        road,
-        lockup=LockupCommand(converter=model.converter),
-        lead_s=float(opts.get("lead_s", 0.0)),
-    )

@@ -68,8 +68,6 @@ __all__ = [
     "GearPlan",
     "ShiftMpc",
     "ShiftMpcSettings",
-    "dp_replay_from_context",
-    "from_context",
     "plan_gears",
 ]
 
@@ -397,15 +395,15 @@ class ShiftMpc:
         X0 = self._X0(var, y)
         v_ref = self._v_ref(t, N)
         w_min = self.qs.lockup_min_speed if self.lockup.state == "locked" else self.qs.w_idle
-        candidates = [(self.gear, None)]
+        candidates: list[tuple[int, int | None]] = [(self.gear, None)]
         for g in (self.gear - 1, self.gear + 1):
-            for k in self.settings.nlp_shift_stages:
-                if 1 <= g <= N_GEARS and k < N:
-                    w = self.qs.turbine_speed(v_ref[k:], g)
+            for stage in self.settings.nlp_shift_stages:
+                if 1 <= g <= N_GEARS and stage < N:
+                    w = self.qs.turbine_speed(v_ref[stage:], g)
                     if np.all(w <= self.qs.w_max) and (
                         self.lockup.state != "locked" or np.all(w >= w_min)
                     ):
-                        candidates.append((g, k))
+                        candidates.append((g, stage))
         best, best_cost, t0 = self.gear, np.inf, time.perf_counter()
         for g, k in candidates:
             gears = np.full(N + 1, self.gear)
@@ -554,39 +552,3 @@ class ShiftMpc:
         info["fallback"] = "driver"
         return driver_pedals
 
-
-def from_context(ctx: Any) -> ShiftMpc:
-    """Registry factory: a :class:`ShiftMpc` for a
-    :class:`~ptctrl.evaluation.registry.ControllerContext`.
-
-    Options: ``gear_method``, ``throttle``, ``horizon_s``, ``max_shifts`` (see
-    :class:`ShiftMpcSettings`), ``costs`` (dict of :class:`~ptctrl.mpc.dp.DpSettings`
-    fields), ``solver``, ``horizon``, ``max_iter`` and ``weights`` of the throttle-MPC
-    problem.
-    """
-    opts = dict(ctx.options)
-    keys = ("gear_method", "throttle", "horizon_s", "max_shifts", "min_dwell_s")
-    settings = ShiftMpcSettings(
-        **{k: opts[k] for k in keys if k in opts},
-        costs=DpSettings(**dict(opts.get("costs", {}))),
-    )
-    problem = MpcProblem(sample_time=ctx.dt)
-    changes = {k: opts[k] for k in ("solver", "horizon", "max_iter") if k in opts}
-    if changes:
-        problem = replace(problem, **changes)
-    problem = problem.with_weights(**{**WEIGHTS, **dict(opts.get("weights", {}))})
-    model = cached_model(ctx.params, torque_reserve=settings.costs.torque_reserve)
-    return ShiftMpc(
-        ctx.cycle, settings, problem, params=dict(ctx.params), grade=ctx.grade, model=model
-    )
-
-
-def dp_replay_from_context(ctx: Any) -> ShiftMpc:
-    """Registry factory: the DP optimum's gears and lock-up (:func:`~ptctrl.mpc.dp.optimal_gears`
-    with the ``costs`` option) replayed by a :class:`ShiftMpc` whose throttle MPC drives."""
-    from ptctrl.mpc.dp import optimal_gears
-
-    ctrl = from_context(ctx)
-    plan = optimal_gears(ctx.cycle, model=ctrl.qs, settings=ctrl.settings.costs, grade=ctx.grade)
-    ctrl.replay = plan
-    return ctrl

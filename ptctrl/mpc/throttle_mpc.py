@@ -239,7 +239,7 @@ class ThrottleMpc:
         )
         X, U = tr.unpack(res.w)
         lbU, ubU = tr.lbU[:2], tr.ubU[:2]
-        ok = res.success and np.all(np.isfinite(res.w))
+        ok: bool | np.bool_ = res.success and np.all(np.isfinite(res.w))
         ok = ok and bool(np.all(U[0, :2] >= lbU - 1e-6) and np.all(U[0, :2] <= ubU + 1e-6))
         if ok:
             self._plan = (
@@ -301,21 +301,3 @@ class ThrottleMpc:
             res.w, res.cost, res.success, res.status, res.iterations, elapsed, res.lam_g
         )
 
-
-def from_context(ctx: Any) -> ThrottleMpc:
-    """Registry factory: a :class:`ThrottleMpc` for a
-    :class:`~ptctrl.evaluation.registry.ControllerContext`.
-
-    Options: ``solver`` (name), ``horizon`` (stages), ``weights`` (dict of
-    :class:`~ptctrl.mpc.problem.Weights` fields), ``max_iter``.
-    """
-    from dataclasses import replace
-
-    opts = dict(ctx.options)
-    problem = MpcProblem(sample_time=ctx.dt)
-    changes = {k: opts[k] for k in ("solver", "horizon", "max_iter") if k in opts}
-    if changes:
-        problem = replace(problem, **changes)
-    if opts.get("weights"):
-        problem = problem.with_weights(**opts["weights"])
-    return ThrottleMpc(ctx.cycle, problem, params=dict(ctx.params), grade=ctx.grade)
