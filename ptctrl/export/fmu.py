@@ -7,7 +7,8 @@ integrates with its own solver:
 
 1. CasADi's code generator writes C for the right-hand side, the outputs and their
    forward directional derivatives (``<id>_model.c``);
-2. a hand-written FMI 2.0 wrapper (:data:`WRAPPER_C`, ``<id>_fmi2.c``) implements the
+2. a hand-written FMI 2.0 wrapper (:data:`~ptctrl.export.fmu_sources.WRAPPER_C`,
+   ``<id>_fmi2.c``) implements the
    standard ``fmi2`` functions on top of it (instantiate, set-up/enter/exit
    initialization, get/set real, set time, set/get continuous states, derivatives,
    event indicators (none), completed integrator step, FMU state get/set/serialize,
@@ -36,8 +37,8 @@ Parameters have variability ``fixed`` (set them before ``fmi2ExitInitializationM
 
 The steps live in their own modules (:mod:`~ptctrl.export.fmu_model`,
 :mod:`~ptctrl.export.fmu_sources` with the wrapper in ``templates/fmi2_wrapper.c``,
-:mod:`~ptctrl.export.fmu_description`, :mod:`~ptctrl.export.fmu_build`); their public
-names are importable from here too.
+:mod:`~ptctrl.export.fmu_description`, :mod:`~ptctrl.export.fmu_build`); this module
+runs them in order.
 """
 
 from __future__ import annotations
@@ -55,31 +56,22 @@ import casadi as ca
 import numpy as np
 
 from ptctrl.export.fmu_build import (
-    FMI2_FUNCTIONS,
-    _compile,
-    _find_compiler,
-    _platform,
-    _zip_fmu,
+    compile_binary,
+    find_compiler,
     fmi2_include_dir,
+    host_platform,
+    zip_fmu,
 )
-from ptctrl.export.fmu_description import _model_description, signal_unit
-from ptctrl.export.fmu_model import _functions
-from ptctrl.export.fmu_sources import _CONFIG_HEADER, WRAPPER_C, _config_header
+from ptctrl.export.fmu_description import model_description
+from ptctrl.export.fmu_model import model_functions
+from ptctrl.export.fmu_sources import CONFIG_HEADER, WRAPPER_C, config_header
 from ptctrl.export.fmu_types import FmuExport, FmuExportError
 
 if TYPE_CHECKING:
     from ptctrl.plant.dae import ModeDae
     from ptctrl.plant.plant import Plant
 
-__all__ = [
-    "FMI2_FUNCTIONS",
-    "WRAPPER_C",
-    "FmuExport",
-    "FmuExportError",
-    "export_fmu",
-    "fmi2_include_dir",
-    "signal_unit",
-]
+__all__ = ["export_fmu"]
 
 
 def _mode_state(plant: Plant, dae: ModeDae, x_full: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -203,10 +195,10 @@ def export_fmu(
     if np.any(~np.isfinite(nominal)) or np.any(nominal <= 0.0):
         raise FmuExportError("state nominals must be positive and finite")
 
-    folder, suffix, link_flags = _platform()
+    folder, suffix, link_flags = host_platform()
     include = fmi2_include_dir()
-    cc = _find_compiler(compiler)
-    model = _functions(identifier, dae, outputs)
+    cc = find_compiler(compiler)
+    model = model_functions(identifier, dae, outputs)
     mode_text = ", ".join(f"{k}={v}" for k, v in dae.modes) or "no modes"
     ignored = tuple(f"{comp}.{var} -> {target}" for comp, var, target in dae.guard_info)
     if description is None:
@@ -228,7 +220,7 @@ def export_fmu(
         digest = hashlib.sha256()
         for name in (sources[1], f"{identifier}_model.h"):
             digest.update((build / name).read_bytes())
-        draft, _ = _model_description(
+        draft, _ = model_description(
             plant,
             model,
             guid="",
@@ -244,7 +236,7 @@ def export_fmu(
         digest.update(draft.encode())
         digest.update(WRAPPER_C.encode())
         guid = "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=4)) + "}"
-        xml, vr = _model_description(
+        xml, vr = model_description(
             plant,
             model,
             guid=guid,
@@ -257,16 +249,16 @@ def export_fmu(
             sources=sources,
             experiment=experiment,
         )
-        (build / _CONFIG_HEADER).write_text(_config_header(model, guid, x_mode, u0, p0, nominal))
+        (build / CONFIG_HEADER).write_text(config_header(model, guid, x_mode, u0, p0, nominal))
         binary = build / f"{identifier}{suffix}"
-        _compile(cc, include, build, sources, binary, link_flags)
-        _zip_fmu(
+        compile_binary(cc, include, build, sources, binary, link_flags)
+        zip_fmu(
             path,
             xml,
             binary,
             folder,
             build,
-            (*sources, f"{identifier}_model.h", _CONFIG_HEADER),
+            (*sources, f"{identifier}_model.h", CONFIG_HEADER),
         )
     return FmuExport(
         path=path,

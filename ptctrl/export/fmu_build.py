@@ -86,7 +86,7 @@ def fmi2_include_dir() -> Path:
     )
 
 
-def _platform() -> tuple[str, str, list[str]]:
+def host_platform() -> tuple[str, str, list[str]]:
     """FMI 2.0 platform folder, shared-library suffix and extra link flags of this host."""
     machine = platform.machine().lower()
     if machine not in ("x86_64", "amd64", "arm64", "aarch64"):
@@ -105,7 +105,7 @@ def _platform() -> tuple[str, str, list[str]]:
     )
 
 
-def _find_compiler(compiler: str | None) -> str:
+def find_compiler(compiler: str | None) -> str:
     """``compiler`` if given (it must exist), else ``$CC``, ``gcc`` or ``cc`` from PATH."""
     candidates = [compiler] if compiler else [os.environ.get("CC"), "gcc", "cc"]
     for name in candidates:
@@ -115,7 +115,7 @@ def _find_compiler(compiler: str | None) -> str:
     raise FmuExportError(f"no C compiler found (tried {tried}); install gcc or set CC")
 
 
-def _compile(
+def compile_binary(
     cc: str,
     include: Path,
     build: Path,
@@ -151,7 +151,7 @@ def _compile(
     _check_exports(binary)
 
 
-def _zip_fmu(
+def zip_fmu(
     path: Path, xml: str, binary: Path, folder: str, build: Path, files: Sequence[str]
 ) -> None:
     """Write the ``.fmu``: the model description, the binary under ``binaries/<folder>/``

@@ -14,7 +14,7 @@ import casadi as ca
 if TYPE_CHECKING:
     import numpy as np
 
-    from ptctrl.export.fmu_model import _Model
+    from ptctrl.export.fmu_model import FmuModel
     from ptctrl.plant.plant import Plant
 
 _STRUCTURED_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
@@ -48,9 +48,9 @@ def signal_unit(plant: Plant, path: str) -> str | None:
     return None
 
 
-def _model_description(
+def model_description(
     plant: Plant,
-    model: _Model,
+    model: FmuModel,
     *,
     guid: str,
     model_name: str,

@@ -14,7 +14,29 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True)
-class _Model:
+class FmuModel:
+    """The CasADi functions and variable names of one exported mode.
+
+    Attributes
+    ----------
+    identifier
+        Model identifier: prefix of the generated C symbols and name of the binary.
+    dae
+        The exported mode's DAE (an explicit ODE).
+    states, inputs, parameters, outputs
+        Variable paths in value-reference order of each block.
+    ode
+        ``(x, u, p) -> xdot``, C function ``<identifier>_ode``.
+    out
+        ``(x, u, p) -> y`` (the outputs), ``<identifier>_outputs``.
+    fwd
+        Forward directional derivatives ``(x, u, p, seed_x, seed_u) -> (d_xdot, d_y)``,
+        ``<identifier>_fwd``.
+    dx_deps, y_deps
+        Per derivative and per output: the indices into ``[x; u]`` it depends on
+        (structural nonzeros of the Jacobian).
+    """
+
     identifier: str
     dae: ModeDae
     states: tuple[str, ...]
@@ -28,7 +50,22 @@ class _Model:
     y_deps: tuple[tuple[int, ...], ...]
 
 
-def _functions(identifier: str, dae: ModeDae, outputs: Sequence[str]) -> _Model:
+def model_functions(identifier: str, dae: ModeDae, outputs: Sequence[str]) -> FmuModel:
+    """The right-hand side, the ``outputs`` and their forward derivatives of ``dae``.
+
+    Parameters
+    ----------
+    identifier
+        Model identifier (prefix of the CasADi function names).
+    dae
+        An explicit-ODE mode of the plant.
+    outputs
+        Signal paths exported as outputs, in this order.
+
+    Returns
+    -------
+    FmuModel
+    """
     idx = [dae.signal_names.index(n) for n in outputs]
     x, u, p = dae.x, dae.u, dae.p
     xdot = ca.densify(dae.ode_expr)
@@ -61,7 +98,7 @@ def _functions(identifier: str, dae: ModeDae, outputs: Sequence[str]) -> _Model:
             out_deps[r].append(c)
         return tuple(tuple(sorted(d)) for d in out_deps)
 
-    return _Model(
+    return FmuModel(
         identifier=identifier,
         dae=dae,
         states=dae.x_names,
