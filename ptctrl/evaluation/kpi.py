@@ -56,7 +56,7 @@ class MpcKpis(CycleKpis):
     fallbacks: int = 0
     fallbacks_by_kind: dict[str, int] = field(default_factory=dict)
 
-    def to_dict(self) -> dict[str, Any]:  # type: ignore[override]
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     def summary(self) -> dict[str, Any]:

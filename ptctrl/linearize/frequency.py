@@ -267,7 +267,7 @@ def zpk(
     poles = np.linalg.eigvals(A) if n else np.zeros(0, complex)
     # relative degree r and high-frequency gain: the first non-negligible Markov parameter
     markov, r, vec = float(d[0, 0]), 0, b
-    norm_a = max(np.linalg.norm(A, 2), 1e-300) if n else 1.0
+    norm_a = max(float(np.linalg.norm(A, 2)), 1e-300) if n else 1.0
     size = np.linalg.norm(c) * np.linalg.norm(b)
     while abs(markov) <= 1e-12 * size * norm_a ** max(r - 1, 0) and r < n:
         r += 1

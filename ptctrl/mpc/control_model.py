@@ -1,8 +1,8 @@
 """Control-oriented powertrain models derived from the plant's own symbolic components.
 
-The models are assembled with :class:`~ptctrl.plant.PlantBuilder` from the same component
-classes as :func:`ptctrl.powertrain.build_powertrain` (same component names, so the same
-parameter paths apply), then reduced:
+The models are assembled from the same component classes as
+:func:`ptctrl.powertrain.build_powertrain` (same component names, so the same parameter
+paths apply) and wired by the same :func:`ptctrl.powertrain.wire_powertrain`, then reduced:
 
 =====================  ===========================================================  ==========
 change                 reason                                                        effect
@@ -52,12 +52,13 @@ import casadi as ca
 import numpy as np
 
 from ptctrl.errors import PtctrlError
-from ptctrl.plant import Plant, PlantBuilder
+from ptctrl.plant import Component, Plant, PlantBuilder
 from ptctrl.plant.converter import TorqueConverter
 from ptctrl.plant.driveline import DiscBrake, Vehicle
 from ptctrl.plant.engine import MeanValueEngine
 from ptctrl.plant.library import IdealGear, Inertia
 from ptctrl.plant.library.translational import IdealRollingWheel
+from ptctrl.powertrain.builder import default_parameters, powertrain_value, wire_powertrain
 
 __all__ = [
     "STAGE_PARAMETERS",
@@ -123,39 +124,30 @@ def control_model_plant(variant: str = "open") -> Plant:
     if variant not in ("open", "locked"):
         raise PtctrlError(f"control model variant '{variant}': expected 'open' or 'locked'")
     b = PlantBuilder()
-    vehicle = b.add(Vehicle("vehicle"))
-    wheel = b.add(Inertia("wheel"))
-    tire = b.add(IdealRollingWheel("tire"))
-    brake = b.add(DiscBrake("brake", initial="slip_forward"))
-    final_drive = b.add(IdealGear("final_drive"))
-    gear = b.add(IdealGear("gear"))
-    output_shaft = b.add(Inertia("output_shaft"))
-    engine = b.add(MeanValueEngine("engine"))
+    # the same component names as the plant's, so the same parameter paths apply; added
+    # in this order, which fixes the order of the model's states (vehicle speed first)
+    parts: dict[str, Component] = {
+        "vehicle": b.add(Vehicle("vehicle")),
+        "wheel": b.add(Inertia("wheel")),
+        "tire": b.add(IdealRollingWheel("tire")),
+        "brake": b.add(DiscBrake("brake", initial="slip_forward")),
+        "final_drive": b.add(IdealGear("final_drive")),
+        "gearbox": b.add(IdealGear("gear")),
+        "output_shaft": b.add(Inertia("output_shaft")),
+        "engine": b.add(MeanValueEngine("engine")),
+    }
     if variant == "open":
-        tc = b.add(TorqueConverter("converter", variant="smooth", lockup=False))
-        b.connect(engine.flange, tc.pump)
-        b.connect(tc.turbine, gear.flange_a)
+        parts["converter"] = b.add(TorqueConverter("converter", variant="smooth", lockup=False))
     else:
-        rotor = b.add(Inertia("converter_rotor"))
-        b.connect(engine.flange, rotor.flange_a)
-        b.connect(rotor.flange_b, gear.flange_a)
-    b.connect(gear.flange_b, output_shaft.flange_a)
-    b.connect(output_shaft.flange_b, final_drive.flange_a)
-    b.connect(final_drive.flange_b, wheel.flange_a)
-    b.connect(wheel.flange_b, brake.flange)
-    b.connect(wheel.flange_b, tire.flange)
-    b.connect(tire.flange_t, vehicle.flange)
+        parts["converter"] = b.add(Inertia("converter_rotor"))
+    wire_powertrain(b, parts)  # no drive shaft: the final drive drives the wheel
     return b.build()
 
 
 def gear_parameters(params: Mapping[str, float], gear: int) -> tuple[float, float]:
     """``(ratio, efficiency)`` of ``gear`` (1–4) from the plant's gearbox parameters."""
-    from ptctrl.plant.driveline import AutomaticGearbox
-
-    box = AutomaticGearbox
-    ratio = params.get(f"gearbox.ratio_{gear}", getattr(box, f"ratio_{gear}").default)
-    eff = params.get(f"gearbox.efficiency_{gear}", getattr(box, f"efficiency_{gear}").default)
-    return float(ratio), float(eff)  # type: ignore[arg-type]
+    ratio = powertrain_value(params, f"gearbox.ratio_{gear}")
+    return ratio, powertrain_value(params, f"gearbox.efficiency_{gear}")
 
 
 def _model_parameters(plant: Plant, params: Mapping[str, float]) -> dict[str, float]:
@@ -165,8 +157,8 @@ def _model_parameters(plant: Plant, params: Mapping[str, float]) -> dict[str, fl
     if "tire.r" in known and "tire.r" in params:
         out["tire.r"] = float(params["tire.r"])
     if "converter_rotor.J" in known:
-        out["converter_rotor.J"] = float(params.get("converter.I_p", 0.092)) + float(
-            params.get("converter.I_t", 0.026)
+        out["converter_rotor.J"] = powertrain_value(params, "converter.I_p") + powertrain_value(
+            params, "converter.I_t"
         )
     ratio, eff = gear_parameters(params, 1)
     out["gear.ratio"], out["gear.efficiency_forward"] = ratio, eff
@@ -315,8 +307,6 @@ def build_control_model(
     -------
     ControlModel
     """
-    from ptctrl.powertrain import default_parameters
-
     values = dict(params) if params is not None else dict(default_parameters())
     plant = control_model_plant(variant)
     dae = plant.dae({"brake.state": "slip_forward"})

@@ -4,8 +4,9 @@ Derived from the same components and parameters as :func:`ptctrl.powertrain.buil
 only the dynamics are dropped. Given the vehicle speed ``v`` and acceleration ``a`` of a
 drive cycle, the model walks backwards from the road to the crank:
 
-1. **Road load** (:class:`~ptctrl.plant.driveline.Vehicle`): ``F = m a + c_r m g cos α
-   tanh(v/v_r) + ½ c_d ρ A v² + m g sin α``; the wheel torque adds the wheel inertia,
+1. **Road load** (the plant's :class:`~ptctrl.plant.driveline.RoadLoad`): ``F = m a + c_r
+   m g cos α tanh(v/v_r) + ½ c_d ρ A |v| v + m g sin α`` (still air, ``|v|`` not smoothed);
+   the wheel torque adds the wheel inertia,
    ``T_w = F r + J_w a / r`` (the tire's slip, < 0.2 % in traction, is neglected).
 2. **Final drive and gearbox** (Table 3.3): ``T_in = T_out / (i η)`` while power flows
    forward and ``T_in = η T_out / i`` in overrun, as in the plant's
@@ -40,7 +41,6 @@ replaying a gear sequence on the nonlinear plant (:mod:`ptctrl.mpc.dp`).
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -48,6 +48,10 @@ import numpy as np
 
 from ptctrl.controllers import EngineCalibration
 from ptctrl.errors import OperatingPointError
+from ptctrl.mpc.control_model import gear_parameters
+from ptctrl.plant.driveline import RoadLoad
+from ptctrl.powertrain.builder import default_parameters, powertrain_value
+from ptctrl.units import rpm_to_rad_s
 
 __all__ = [
     "N_GEARS",
@@ -62,14 +66,11 @@ __all__ = [
 
 #: Forward gears of the automatic gearbox.
 N_GEARS = 4
-_RPM = math.pi / 30.0
+#: rad/s per rpm (one factor for a whole speed grid)
+_RPM = rpm_to_rad_s(1.0)
 #: Bracket of the pump-speed bisection [rad/s] (far above any feasible engine speed).
 _W_HIGH = 1500.0
 _BISECTIONS = 34
-
-
-def _value(params: Mapping[str, float], path: str, default: float) -> float:
-    return float(params.get(path, default))
 
 
 # -- engine ---------------------------------------------------------------------------------
@@ -171,7 +172,7 @@ class EngineMap:
         return self._lookup(self.throttle_s, w, torque)
 
 
-def _engine_trim(params: Mapping[str, float]):  # type: ignore[no-untyped-def]
+def _engine_trim(params: Mapping[str, float]):
     """Engine on a torque dynamometer, its trim problem (speed and throttle held, load
     torque free) and the numeric parameter vector."""
     from ptctrl.linearize import TrimProblem
@@ -221,8 +222,6 @@ def engine_map(
     OperatingPointError
         A point without a steady state.
     """
-    from ptctrl.powertrain import default_parameters
-
     cal = calibration or EngineCalibration()
     values = dict(default_parameters(overrides=dict(params or {})))
     rpm = np.linspace(600.0, 6300.0, 39) if speeds_rpm is None else np.asarray(speeds_rpm, float)
@@ -294,7 +293,9 @@ class ConverterMap:
     c_pump: np.ndarray
     c_turbine: np.ndarray
 
-    def torques(self, w_p: np.ndarray, w_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def torques(
+        self, w_p: np.ndarray | float, w_t: np.ndarray | float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``(τ_p, τ_t)`` [N·m] at pump and turbine speeds [rad/s] (``w_p > 0``)."""
         w_p = np.maximum(np.asarray(w_p, float), 1e-6)
         sr = np.clip(np.asarray(w_t, float) / w_p, 0.0, self.speed_ratio[-1])
@@ -393,9 +394,6 @@ class QuasiStaticPowertrain:
         torque_reserve: float = 0.05,
         lockup_min_speed: float | None = None,
     ) -> None:
-        from ptctrl.mpc.control_model import gear_parameters
-        from ptctrl.powertrain import default_parameters
-
         p = dict(default_parameters(overrides=dict(params or {})))
         self.params = p
         self.engine = engine or engine_map(p, calibration=calibration)
@@ -403,34 +401,28 @@ class QuasiStaticPowertrain:
         gears = [gear_parameters(p, g) for g in range(1, N_GEARS + 1)]
         self.gear_ratio = np.array([r for r, _ in gears])
         self.gear_efficiency = np.array([e for _, e in gears])
-        self.final_ratio = _value(p, "final_drive.ratio", 3.64)
+        self.final_ratio = powertrain_value(p, "final_drive.ratio")
         self.final_eff = (
-            _value(p, "final_drive.efficiency_forward", 0.97),
-            _value(p, "final_drive.efficiency_reverse", 0.97),
+            powertrain_value(p, "final_drive.efficiency_forward"),
+            powertrain_value(p, "final_drive.efficiency_reverse"),
         )
-        self.r = _value(p, "tire.r", 0.3)
-        self.mass = _value(p, "vehicle.m", 1417.0)
-        self.g = _value(p, "vehicle.g", 9.81)
-        self.c_r = _value(p, "vehicle.c_r", 0.012)
-        self.v_r = _value(p, "vehicle.v_r", 0.05)
-        self.drag = 0.5 * (
-            _value(p, "vehicle.c_d", 0.35)
-            * _value(p, "vehicle.A_front", 2.58)
-            * _value(p, "vehicle.rho_air", 1.2)
-        )
-        self.J_wheel = _value(p, "wheel.J", 1.5)
-        self.J_output = _value(p, "output_shaft.J", 0.05)
-        self.J_turbine = _value(p, "converter.I_t", 0.026)
-        self.J_engine = _value(p, "engine.J", 0.42) + _value(p, "converter.I_p", 0.092)
-        self.w_idle = _value(p, "engine.w_idle", 750 * _RPM)
-        self.w_max = _value(p, "engine.w_limit", 6400 * _RPM) - 3 * _value(
-            p, "engine.dw_limit", 100 * _RPM
+        self.r = powertrain_value(p, "tire.r")
+        #: the plant's road load (its aerodynamic drag taken without the smoothing of |v|)
+        self.road = RoadLoad.from_parameters(p)
+        self.mass = self.road.m
+        self.J_wheel = powertrain_value(p, "wheel.J")
+        self.J_output = powertrain_value(p, "output_shaft.J")
+        self.J_turbine = powertrain_value(p, "converter.I_t")
+        self.J_engine = powertrain_value(p, "engine.J") + powertrain_value(p, "converter.I_p")
+        self.w_idle = powertrain_value(p, "engine.w_idle")
+        self.w_max = powertrain_value(p, "engine.w_limit") - 3 * powertrain_value(
+            p, "engine.dw_limit"
         )
         self.torque_reserve = float(torque_reserve)
         self.lockup_min_speed = self.w_idle if lockup_min_speed is None else lockup_min_speed
 
     # ---------------------------------------------------------------------------------
-    def turbine_speed(self, v: np.ndarray, gear: np.ndarray) -> np.ndarray:
+    def turbine_speed(self, v: np.ndarray, gear: np.ndarray | int) -> np.ndarray:
         """Turbine (gearbox input) speed [rad/s] at vehicle speed ``v`` [m/s] in ``gear``."""
         return (
             np.asarray(v, float) / self.r * self.final_ratio * self.gear_ratio[np.asarray(gear) - 1]
@@ -442,16 +434,17 @@ class QuasiStaticPowertrain:
         """Torque the drive shaft must deliver to the wheel [N·m]."""
         v, a = np.asarray(v, float), np.asarray(a, float)
         grade = np.asarray(grade, float)
+        road = self.road
         force = (
             self.mass * a
-            + self.c_r * self.mass * self.g * np.cos(grade) * np.tanh(v / self.v_r)
-            + self.drag * v * np.abs(v)
-            + self.mass * self.g * np.sin(grade)
+            + road.rolling(v, grade)
+            + road.aerodynamic(v, smoothing=0.0)
+            + road.gravity(grade)
         )
         return force * self.r + self.J_wheel * a / self.r
 
     @staticmethod
-    def _through(t_out: np.ndarray, ratio: np.ndarray | float, eff: tuple) -> np.ndarray:  # type: ignore[type-arg]
+    def _through(t_out: np.ndarray, ratio: np.ndarray | float, eff: tuple) -> np.ndarray:
         """Input torque of a gear stage for output torque ``t_out``, the efficiency acting
         in the direction of power flow."""
         fwd, rev = eff

@@ -147,7 +147,7 @@ class NlpSolver(MpcSolver):
         return SolveResult(
             w,
             float(sol["f"]),
-            bool(stats.get("success", False)) and np.all(np.isfinite(w)),
+            bool(stats.get("success", False)) and bool(np.all(np.isfinite(w))),
             str(stats.get("return_status", "")),
             iters,
             elapsed,

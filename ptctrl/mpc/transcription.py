@@ -20,6 +20,7 @@ the whole NLP (for IPOPT, SQP, FATROP); nothing is rebuilt between samples.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -168,7 +169,7 @@ def augmented_scale(model: ControlModel) -> np.ndarray:
     return np.concatenate([model.x_scale, [1.0, 1.0], [10.0]])
 
 
-def _stage_functions(model: ControlModel, problem: MpcProblem) -> dict[str, object]:
+def _stage_functions(model: ControlModel, problem: MpcProblem) -> dict[str, Any]:
     nx = model.nx
     nX, nU = nx + 3, N_CONTROLS
     nq = len(model.q_names)
@@ -242,7 +243,7 @@ def _stage_functions(model: ControlModel, problem: MpcProblem) -> dict[str, obje
 def transcribe(model: ControlModel, problem: MpcProblem) -> Transcription:
     """Transcribe ``problem`` on ``model`` by multiple shooting (built once)."""
     st = _stage_functions(model, problem)
-    nX, nU, nP = st["nX"], st["nU"], st["nP"]  # type: ignore[misc]
+    nX, nU, nP = st["nX"], st["nU"], st["nP"]
     N = problem.horizon
     Xs = [ca.MX.sym(f"X{k}", nX) for k in range(N + 1)]
     Us = [ca.MX.sym(f"U{k}", nU) for k in range(N)]
@@ -250,8 +251,8 @@ def transcribe(model: ControlModel, problem: MpcProblem) -> Transcription:
     Ps = ca.MX.sym("P", nP, N + 1)
     stage = st["stage"]
     # the stage function evaluated for all stages at once (one mapped call)
-    X_next, H, R, C = stage.map(N)(ca.horzcat(*Xs[:N]), ca.horzcat(*Us), Ps[:, :N])  # type: ignore[attr-defined]
-    r_N = st["terminal"](Xs[N], Ps[:, N])  # type: ignore[operator]
+    X_next, H, R, C = stage.map(N)(ca.horzcat(*Xs[:N]), ca.horzcat(*Us), Ps[:, :N])
+    r_N = st["terminal"](Xs[N], Ps[:, N])
     f = 0.5 * ca.sumsqr(R) + ca.sum2(C) + 0.5 * ca.sumsqr(r_N)
     g: list[ca.MX] = []
     lbg: list[np.ndarray] = []
@@ -260,8 +261,8 @@ def transcribe(model: ControlModel, problem: MpcProblem) -> Transcription:
     for k in range(N):
         w += [Xs[k], Us[k]]
         g += [X_next[:, k] - Xs[k + 1], H[:, k]]
-        lbg += [np.zeros(nX), st["lbh"]]  # type: ignore[list-item]
-        ubg += [np.zeros(nX), st["ubh"]]  # type: ignore[list-item]
+        lbg += [np.zeros(nX), st["lbh"]]
+        ubg += [np.zeros(nX), st["ubh"]]
     w.append(Xs[N])
     nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(X0, ca.vec(Ps)), "f": f, "g": ca.vertcat(*g)}
     return Transcription(
@@ -270,18 +271,18 @@ def transcribe(model: ControlModel, problem: MpcProblem) -> Transcription:
         nX=nX,
         nU=nU,
         nP=nP,
-        nh=len(st["lbh"]),  # type: ignore[arg-type]
-        stage=stage,  # type: ignore[arg-type]
-        stage_jac=st["stage_jac"],  # type: ignore[arg-type]
-        terminal=st["terminal"],  # type: ignore[arg-type]
-        terminal_jac=st["terminal_jac"],  # type: ignore[arg-type]
-        outputs=st["outputs"],  # type: ignore[arg-type]
-        lbh=st["lbh"],  # type: ignore[arg-type]
-        ubh=st["ubh"],  # type: ignore[arg-type]
-        lbU=st["lbU"],  # type: ignore[arg-type]
-        ubU=st["ubU"],  # type: ignore[arg-type]
+        nh=len(st["lbh"]),
+        stage=stage,
+        stage_jac=st["stage_jac"],
+        terminal=st["terminal"],
+        terminal_jac=st["terminal_jac"],
+        outputs=st["outputs"],
+        lbh=st["lbh"],
+        ubh=st["ubh"],
+        lbU=st["lbU"],
+        ubU=st["ubU"],
         nlp=nlp,
         lbg=np.concatenate(lbg),
         ubg=np.concatenate(ubg),
-        scale=st["scale"],  # type: ignore[arg-type]
+        scale=st["scale"],
     )

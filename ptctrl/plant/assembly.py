@@ -91,7 +91,7 @@ def assemble(topology: Topology, modes: dict[str, str]) -> ModeDae:
 
 
 # -- 1. collect ------------------------------------------------------------------------
-def _collect(topology: Topology, modes: dict[str, str]):  # type: ignore[no-untyped-def]
+def _collect(topology: Topology, modes: dict[str, str]):
     eqs: list[_Equation] = []
     links: list[RigidLink] = []
     guards: list[Guard] = []
@@ -119,7 +119,7 @@ def _collect(topology: Topology, modes: dict[str, str]):  # type: ignore[no-unty
         for port in comp.ports.values():
             if hasattr(port, "through") and id(port) not in connected:
                 # optional flange left free: zero torque, its speed follows the component
-                eqs.append(_Equation(port.through, port.path))  # type: ignore[attr-defined]
+                eqs.append(_Equation(port.through, port.path))
     for out, inp in topology.signal_links:
         eqs.append(_Equation(inp.sym - out.sym, f"{out.path} -> {inp.path}"))  # type: ignore[attr-defined]
     return eqs, links, guards, energy, resets
@@ -135,12 +135,12 @@ def _speed_variables(topology: Topology) -> tuple[list[ca.SX], set[str]]:
                 motion.add(var.sym.name())
         for port in comp.ports.values():
             if hasattr(port, "across"):
-                speeds.append(port.across)  # type: ignore[attr-defined]
+                speeds.append(port.across)
     return speeds, motion
 
 
 # -- 2. kinematic reduction ---------------------------------------------------------------
-def _reduce(topology: Topology, groups: list[KinematicGroup], motion_states: set[str]):  # type: ignore[no-untyped-def]
+def _reduce(topology: Topology, groups: list[KinematicGroup], motion_states: set[str]):
     """Substitutions speed -> coefficient * representative, der(state) likewise."""
     der_of = {v.sym.name(): c._der_symbol(v) for c in topology.components for v in c.states()}
     subs_from: list[ca.SX] = []
@@ -230,7 +230,7 @@ def _eliminate(
     subs_from,
     subs_to,
     x_syms,
-    x_names,  # type: ignore[no-untyped-def]
+    x_names,
     z_speed,
     expand,
     resets,
@@ -257,10 +257,10 @@ def _eliminate(
     for comp in topology.components:
         for port in comp.ports.values():
             if hasattr(port, "through"):
-                unknowns.append(port.through)  # type: ignore[attr-defined]
-                unknown_names.append(port.through.name())  # type: ignore[attr-defined]
+                unknowns.append(port.through)
+                unknown_names.append(port.through.name())
             elif id(port) not in input_ids:
-                unknowns.append(port.sym)  # type: ignore[attr-defined]
+                unknowns.append(port.sym)
                 unknown_names.append(port.path)
         for var in comp.algebraics():
             unknowns.append(var.sym)
@@ -316,7 +316,7 @@ def _eliminate(
     for comp in topology.components:
         for port in comp.ports.values():
             if port.__class__.__name__ == "RealOutput":
-                outputs.append(port.sym)  # type: ignore[attr-defined]
+                outputs.append(port.sym)
                 output_names.append(port.path)
     y = resolve(outputs)
     guard_expr = resolve([g.expr for g in guards])
@@ -375,7 +375,7 @@ def _incidence(residuals: list[ca.SX], unknowns: list[ca.SX]) -> list[list[int]]
     return rows
 
 
-def _check_structure(residuals, owners, unknowns, unknown_names) -> None:  # type: ignore[no-untyped-def]
+def _check_structure(residuals, owners, unknowns, unknown_names) -> None:
     n_eq, n_var = len(residuals), len(unknowns)
     incidence = _incidence(residuals, unknowns)
     row_match = structure.match(incidence, n_var)

@@ -110,7 +110,7 @@ class ModeDae:
             lambda: ca.Function("expand", [self.x, self.p], [self.expand_expr], ["x", "p"], ["xf"]),
         )
 
-    def _cached(self, key: str, make) -> ca.Function:  # type: ignore[no-untyped-def]
+    def _cached(self, key: str, make) -> ca.Function:
         cache = self.__dict__.setdefault("_fn_cache", {})
         if key not in cache:
             cache[key] = make()

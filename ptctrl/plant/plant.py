@@ -52,7 +52,7 @@ class Plant:
             for k, decl in c.parameter_declarations().items()
         )
         self.input_names: tuple[str, ...] = tuple(p.path for p in topology.inputs)
-        self.input_units: dict[str, str] = {p.path: p.unit for p in topology.inputs}  # type: ignore[attr-defined]
+        self.input_units: dict[str, str] = {p.path: p.unit for p in topology.inputs}
         self.state_names: tuple[str, ...] = tuple(n for n, _, _ in topology.full_states())
         self.state_start: np.ndarray = np.array([s for _, _, s in topology.full_states()])
         self.mode_variables: dict[str, Mode] = {

@@ -83,12 +83,12 @@ class BufferedFunction:
                     f"expected {nnz}"
                 )
             keep.append(a)
-            self._buffer.set_arg(i, memoryview(a))
+            self._buffer.set_arg(i, memoryview(a))  # type: ignore[arg-type]  # numpy stubs: __buffer__ on 3.12+
         results = []
         for j, nnz, _, _ in self._out:
             r = np.empty(nnz)
             results.append(r)
-            self._buffer.set_res(j, memoryview(r))
+            self._buffer.set_res(j, memoryview(r))  # type: ignore[arg-type]  # numpy stubs: __buffer__ on 3.12+
         self._keep = keep  # the buffer points at these until the next call
         self._eval()
         out = []

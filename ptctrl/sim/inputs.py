@@ -43,10 +43,10 @@ class InputSignal:
 def as_signal(name: str, value: SignalLike) -> InputSignal:
     """Turn a constant, a ``(times, values)`` table or a callable into an InputSignal."""
     if isinstance(value, int | float | np.floating | np.integer):
-        v = float(value)
-        if not np.isfinite(v):
-            raise SimulationError(f"input '{name}' is {v}")
-        return InputSignal(name, constant=v)
+        c = float(value)
+        if not np.isfinite(c):
+            raise SimulationError(f"input '{name}' is {c}")
+        return InputSignal(name, constant=c)
     if callable(value):
         return InputSignal(name, function=value)
     try:

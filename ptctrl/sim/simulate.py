@@ -79,11 +79,11 @@ def simulate(
         raise SimulationError(f"t_final ({t_final}) and dt ({dt}) must be positive and finite")
     signals = {n: as_signal(n, v) for n, v in inputs.items()}
 
-    grid = [*list(np.arange(0.0, t_final, dt)), t_final]
+    ticks = [*list(np.arange(0.0, t_final, dt)), t_final]
     extra = [t for s in signals.values() for t in s.breakpoints if 0 < t < t_final]
     schedule = sorted(((float(t), dict(m)) for t, m in mode_schedule), key=lambda e: e[0])
     extra += [t for t, _ in schedule if 0 < t < t_final]
-    grid = np.unique(np.round(np.concatenate([grid, extra]), 12))
+    grid = np.unique(np.round(np.concatenate([ticks, extra]), 12))
 
     wall0 = time.perf_counter()
     sim = Simulator(plant, params, options)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -46,7 +47,7 @@ class _ModeTools:
     #: the integrator ``(x0, z0, p) -> (xf, zf, qf)``
     step: BufferedFunction | None
     z_solver: ca.Function | None = None
-    cache: dict[str, object] = field(default_factory=dict)
+    cache: dict[str | tuple[str, tuple[str, ...]], Any] = field(default_factory=dict)
 
     def observed(self, x: np.ndarray, z: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Guards then guard rates at ``(x, z, u, p)``."""
@@ -116,7 +117,7 @@ class Simulator:
             "alg": dae.alg_expr,
             "quad": h * ca.vertcat(ca.reshape(flows, 2 * n_comp, 1), integrated),
         }
-        opts = {
+        opts: dict[str, Any] = {
             "abstol": self.options.atol,
             "reltol": self.options.rtol,
             "max_num_steps": self.options.max_num_steps,
@@ -285,6 +286,7 @@ class Simulator:
         for _ in range(self.options.max_event_iterations):
             tools = self.tools()
             if not in_mode:
+                assert x_full is not None  # given whenever in_mode is False
                 self.x = self.plant.project_state(x_full, tools.dae, self.p)
                 self.z = self._solve_z(tools, self.x, z_guess)
             in_mode = False
@@ -360,7 +362,7 @@ class Simulator:
             signals = self.measure(names) * h if names else np.zeros(0)
             return self.x.copy(), self.z.copy(), np.concatenate([flows, signals])
         try:
-            x1, z1, q = tools.step(self.x, self.z, np.concatenate([self.u, self.p, [h]]))  # type: ignore[misc]
+            x1, z1, q = tools.step(self.x, self.z, np.concatenate([self.u, self.p, [h]]))
         except RuntimeError as exc:
             raise SimulationError(
                 f"integration failed between t = {self.t:.9g} s and {self.t + h:.9g} s in mode "
@@ -495,7 +497,7 @@ class Simulator:
             idx = [dae.signal_names.index(n) for n in names]
             fn = ca.Function("measure", [dae.x, dae.z, dae.u, dae.p], [dae.signal_expr[idx]])
             tools.cache[key] = fn
-        return fn(self.x, self.z, self.u, self.p).full().ravel()  # type: ignore[union-attr]
+        return fn(self.x, self.z, self.u, self.p).full().ravel()
 
     def energy(self) -> np.ndarray:
         """[kinetic J, potential J, dissipated W, supplied W] at the current time."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import TypedDict
 
 import casadi as ca
 
@@ -12,7 +13,13 @@ from ptctrl.plant.converter.hydrodynamics import Geometry, blend, forward_branch
 
 __all__ = ["TorqueConverter"]
 
-_ANGLE = {"lower": -0.499 * math.pi, "upper": 0.499 * math.pi}
+
+class _Bounds(TypedDict):
+    lower: float
+    upper: float
+
+
+_ANGLE: _Bounds = {"lower": -0.499 * math.pi, "upper": 0.499 * math.pi}
 
 
 def _softplus(x: ca.SX) -> ca.SX:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TypeAlias
 
 import casadi as ca
 
@@ -62,7 +63,7 @@ PI_LIN = 0.97
 #: with ``n`` in rpm: ``(c0 [1], c1 [1/rpm], c2 [1/rpm²])``.
 ETA_N_RPM = (0.72, 1.03e-4, -1.47e-8)
 
-Num = ca.SX | ca.MX | ca.DM | float
+Num: TypeAlias = ca.SX | ca.MX | ca.DM | float
 
 
 # -- smooth primitives ---------------------------------------------------------------------

@@ -61,7 +61,15 @@ import math
 
 import casadi as ca
 
-from ptctrl.plant.component import Component, Equations, Mode, Parameter
+from ptctrl.plant.component import (
+    Component,
+    Equations,
+    Mode,
+    Parameter,
+    RealInput,
+    RealOutput,
+    Variable,
+)
 from ptctrl.plant.engine import gas
 from ptctrl.plant.engine.cylinder import crank, geometry, strokes, thermo
 from ptctrl.plant.engine.cylinder.closed_cycle import SCALES, ClosedCycleModel
@@ -75,8 +83,8 @@ _P_S, _T_S, _ = SCALES
 CYLINDERS = strokes.CYLINDERS
 #: Values of each cylinder's mode variable ``cylN``, in cycle order.
 PHASE_MODES = ("induction", "combustion", "expansion")
-_CYL_STATES = ("p", "T_u", "T_b", "m_gas", "spark", "phi", "x_dil", "w_cycle", "T_ivc")
-_CYL_STATES += ("theta0", "T_exh", "p_peak")
+_CYL_STATES: tuple[str, ...] = ("p", "T_u", "T_b", "m_gas", "spark", "phi", "x_dil", "w_cycle")
+_CYL_STATES += ("T_ivc", "theta0", "T_exh", "p_peak")
 _CYL_UNITS = ("Pa", "K", "K", "kg", "rad", "1", "1", "rad/s", "K", "rad", "K", "Pa")
 
 
@@ -174,6 +182,17 @@ class MultiCycleEngine(Component):
     idle_ki = _p("1/s", 6.0, "idle controller integral gain", positive=True)
     idle_tracking_time = _p("s", 0.3, "idle anti-windup tracking time", positive=True)
 
+    # ports that __init__ adds in loops (setattr), declared for the type checker
+    throttle: RealInput
+    spark_advance: RealInput
+    phi: RealInput
+    fuel_rate: RealOutput
+    air_rate: RealOutput
+    torque_indicated: RealOutput
+    torque_brake: RealOutput
+    spark_mbt: RealOutput
+    exhaust_temperature: RealOutput
+
     def __init__(
         self,
         name: str,
@@ -219,7 +238,7 @@ class MultiCycleEngine(Component):
             self.idle_integral = self.add_state("idle_integral", "s", doc="idle PI integral")
         starts = strokes.cylinder_starts(w_start, p_m_start, T_m_start, spark_start, phi_start)
         units = dict(zip(_CYL_STATES, _CYL_UNITS, strict=True))
-        self.cyl: dict[int, dict[str, object]] = {}
+        self.cyl: dict[int, dict[str, Variable]] = {}
         for i in CYLINDERS:
             names = _CYL_STATES + (("n_no", "n_co") if self.emissions else ())
             self.cyl[i] = {
@@ -368,7 +387,7 @@ class MultiCycleEngine(Component):
             return ca.vertcat(s["p"] / _P_S, s["T_b"] / _T_S, 0, 0)
         return ca.vertcat(s["p"] / _P_S, 0, 0)
 
-    def _burned_temperature(self, s: dict, q: dict, V: ca.SX, mixture: thermo.GasMixture):  # type: ignore[no-untyped-def]
+    def _burned_temperature(self, s: dict, q: dict, V: ca.SX, mixture: thermo.GasMixture):
         if self.model.burned_gas == "frozen":
             return s["p"] * V / (q["m"] * mixture.R_b)
         return s["T_b"]
@@ -378,7 +397,7 @@ class MultiCycleEngine(Component):
         g = mixture.gamma_b(T_b)
         return T_b * (self.p_exh.sym / s["p"]) ** ((g - 1) / g)
 
-    def _cycle_start(self, eq, i, st, s, q, V, T_burned) -> None:  # type: ignore[no-untyped-def]
+    def _cycle_start(self, eq, i, st, s, q, V, T_burned) -> None:
         """Resets at intake TDC: latch the inputs, the speed and the trapped gas (eq. 5.1)."""
         var, w = f"cyl{i}", self.w.sym
         eta_v = gas.volumetric_efficiency(
@@ -409,7 +428,7 @@ class MultiCycleEngine(Component):
         ):
             eq.reset(var, st[key], value)
 
-    def _kinetics(self, k, s, q, res, out) -> None:  # type: ignore[no-untyped-def]
+    def _kinetics(self, k, s, q, res, out) -> None:
         from ptctrl.plant.engine.emissions.kinetics import emission_rates
 
         T_b, p = res["signals"]["T_b"], s["p"]

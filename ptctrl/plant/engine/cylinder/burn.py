@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import TypeAlias
 
 import casadi as ca
 
@@ -41,7 +42,7 @@ __all__ = [
     "wiebe_rate",
 ]
 
-Num = ca.SX | ca.MX | ca.DM | float
+Num: TypeAlias = ca.SX | ca.MX | ca.DM | float
 
 #: Standard atmosphere [Pa] (reference pressure of the flame-speed law).
 ATM = 101325.0

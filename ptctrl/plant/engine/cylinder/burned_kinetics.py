@@ -54,7 +54,7 @@ def kinetics_available() -> bool:
     return hasattr(kinetics, "no_rate_from_equilibrium")
 
 
-def _emissions():  # type: ignore[no-untyped-def]
+def _emissions():
     from ptctrl.plant.engine.emissions import equilibrium, kinetics
 
     return equilibrium, kinetics
@@ -147,7 +147,7 @@ def _sdirk_step(model: ClosedCycleModel, substeps: int) -> ca.Function:
     y = n
     for j in range(substeps):
         s0 = j / substeps
-        stages = []
+        stages: list[ca.SX] = []
         for c, base in ((g, y), (1.0, None)):
             start = y if base is not None else y + (1 - g) * h * stages[0]
             Y = start

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TypeAlias
 
 import casadi as ca
 
@@ -45,7 +46,7 @@ __all__ = [
     "piston_friction_torque",
 ]
 
-Num = ca.SX | ca.MX | ca.DM | float
+Num: TypeAlias = ca.SX | ca.MX | ca.DM | float
 
 #: Start of each cylinder's cycle (intake TDC) after cylinder 1's [rad], firing order
 #: 1-2-4-3 at 180° intervals: cylinder 1 at 0, 2 at 180°, 4 at 360°, 3 at 540°.

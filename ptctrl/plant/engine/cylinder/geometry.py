@@ -13,6 +13,7 @@ ratio ``r_c`` [1].
 from __future__ import annotations
 
 import math
+from typing import TypeAlias
 
 import casadi as ca
 
@@ -30,7 +31,7 @@ __all__ = [
     "wall_area",
 ]
 
-Num = ca.SX | ca.MX | ca.DM | float
+Num: TypeAlias = ca.SX | ca.MX | ca.DM | float
 
 
 def piston_area(bore: Num) -> Num:

@@ -28,6 +28,7 @@ formation) of the notes' two-zone equations, with LHV 44.3 MJ/kg (notes).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import casadi as ca
 import numpy as np
@@ -50,7 +51,7 @@ __all__ = [
     "wall_heat_flow",
 ]
 
-Num = ca.SX | ca.MX | ca.DM | float
+Num: TypeAlias = ca.SX | ca.MX | ca.DM | float
 
 #: Universal gas constant [J/(mol·K)].
 R_UNIVERSAL = 8.314462618

@@ -73,6 +73,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import TypeAlias
 
 import casadi as ca
 import numpy as np
@@ -125,7 +126,7 @@ RESIDUAL_TOLERANCE = 1e-9
 _STEP_LIMIT = 2.0
 
 
-Num = ca.SX | ca.MX | ca.DM | float
+Num: TypeAlias = ca.SX | ca.MX | ca.DM | float
 
 
 class EquilibriumError(PtctrlError):
@@ -256,7 +257,7 @@ def _species(v: Num, nu: Num, c: list[Num], atoms: tuple) -> list[Num]:
     ]
 
 
-def _residual(x: list[Num], nu: Num, excess_o2: Num) -> Num:
+def _residual(x: list[Num], nu: Num, excess_o2: Num) -> ca.SX | ca.MX | ca.DM:
     """Oxygen-excess form of the O balance and ``ln ΣX`` (both zero at equilibrium)."""
     co2, h2o, n2, o2, co, h2, h, o, oh, no, n = x
     n_tot = ca.exp(nu)
@@ -503,7 +504,8 @@ def equilibrium_details(
         If the residual of the solve exceeds :data:`RESIDUAL_TOLERANCE` (not observed in
         the accepted range).
     """
-    if all(isinstance(v, float | int) for v in (T, p, phi)):  # fast path for one state
+    # fast path for one state
+    if isinstance(T, float | int) and isinstance(p, float | int) and isinstance(phi, float | int):
         if (
             T > 0
             and T_RANGE[0] <= T <= T_RANGE[1]

@@ -61,6 +61,8 @@ concentrations [mol/cm³] (Heywood's units).
 
 from __future__ import annotations
 
+from typing import TypeAlias
+
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
@@ -106,7 +108,8 @@ _TINY_MOLES = 1e-30
 #: g/kWh per kg/J.
 _G_PER_KWH = 3.6e9
 
-Num = ca.SX | ca.MX | ca.DM | float
+Num: TypeAlias = ca.SX | ca.MX | ca.DM | float
+Vector: TypeAlias = ca.SX | ca.MX | ca.DM | np.ndarray
 
 _I = {s: species_index(s) for s in ("O", "OH", "H", "N2", "O2", "NO", "CO")}
 
@@ -133,7 +136,7 @@ def _validate(T_b: float, p: float, V_b: float, phi: float, moles: float, label:
         raise ParameterError(f"{label} = {moles} mol must be finite")
 
 
-def no_rate_from_equilibrium(T_b: Num, c_e: Num, V_b: Num, N_NO: Num) -> Num:
+def no_rate_from_equilibrium(T_b: Num, c_e: Vector, V_b: Num, N_NO: Num) -> Num:
     """``dN_NO/dt`` [mol/s] from equilibrium concentrations (eq. 4.39 corrected).
 
     Parameters
@@ -163,7 +166,7 @@ def no_rate_from_equilibrium(T_b: Num, c_e: Num, V_b: Num, N_NO: Num) -> Num:
     return v_cm3 * rate
 
 
-def co_rate_from_equilibrium(T_b: Num, c_e: Num, V_b: Num, N_CO: Num) -> Num:
+def co_rate_from_equilibrium(T_b: Num, c_e: Vector, V_b: Num, N_CO: Num) -> Num:
     """``dN_CO/dt`` [mol/s] from equilibrium concentrations (eq. 4.40 corrected).
 
     ``(Γ1 + Γ2)(1 − [CO]/[CO]_e)·V_b`` written as

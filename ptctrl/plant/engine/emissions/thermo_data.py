@@ -30,6 +30,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import TypeAlias
 
 import casadi as ca
 
@@ -175,7 +176,7 @@ THERMO: MappingProxyType[str, Nasa7] = MappingProxyType({
 })
 # fmt: on
 
-Num = ca.SX | ca.MX | ca.DM | float
+Num: TypeAlias = ca.SX | ca.MX | ca.DM | float
 
 
 def _data(species: str) -> Nasa7:
