@@ -7,28 +7,16 @@ or an existing Dask cluster, gathered into one table (``ptctrl sweep SPEC.toml``
 >>> result.table[["converter.alpha_t", "coupling_point"]]  # doctest: +SKIP
 """
 
-from ptctrl.sweep.runner import (
-    TASK_ALIASES,
-    TASKS,
-    SweepResult,
-    SweepTask,
-    TaskVariable,
-    default_output,
-    evaluate_case,
-    make_task,
-    run_sweep,
-    write_table,
-)
+from ptctrl.sweep.results import SweepResult, default_output, write_table
+from ptctrl.sweep.runner import evaluate_case, run_sweep
 from ptctrl.sweep.spec import (
-    KINDS,
-    SweepSpec,
-    SweepSpecError,
-    SweepVariable,
     load_sweep_spec,
     packaged_sweep_spec,
     packaged_sweep_specs,
     parse_sweep_spec,
 )
+from ptctrl.sweep.spec_types import KINDS, SweepSpec, SweepSpecError, SweepVariable
+from ptctrl.sweep.tasks import TASK_ALIASES, TASKS, SweepTask, TaskVariable, make_task
 
 __all__ = [
     "KINDS",

@@ -137,12 +137,31 @@ def write_table(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     return path
 
 
-def _table(
+def case_table(
     spec: SweepSpec,
     swept: Sequence[Mapping[str, float]],
     outputs: Sequence[str],
     results: Sequence[Mapping[str, Any]],
 ) -> pd.DataFrame:
+    """The sweep's table: one row per case, in case order.
+
+    Parameters
+    ----------
+    spec
+        The sweep.
+    swept
+        Values of the swept variables of each case, in case order.
+    outputs
+        The task's output columns.
+    results
+        One result per case, in any order (:func:`~ptctrl.sweep.runner.evaluate_case`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``case``, the swept variables, the outputs (NaN where a case failed) and
+        :data:`STATUS_COLUMNS`.
+    """
     import numpy as np
     import pandas as pd
 

@@ -1,8 +1,9 @@
 """Run a sweep: evaluate every case on a local process pool or a Dask cluster.
 
-Tasks (the evaluators a sweep runs, :data:`TASKS`) are described in
-:mod:`ptctrl.sweep.tasks`; the backends are in :mod:`ptctrl.sweep.backends` and the result
-table in :mod:`ptctrl.sweep.results`. Their public names are importable from here too.
+Tasks (the evaluators a sweep runs, :data:`~ptctrl.sweep.tasks.TASKS`) are described in
+:mod:`ptctrl.sweep.tasks` and the result table in :mod:`ptctrl.sweep.results`; this module
+holds the backends: one case in a worker (never raising), the progress bar, and the
+in-process, local process-pool and Dask backends.
 
 Every case runs in a worker; an exception there is recorded in the case's row
 (``status = "failed"``, ``error_type``, ``error_message``) and never stops the sweep.
@@ -12,57 +13,198 @@ on the backend or the number of workers.
 
 from __future__ import annotations
 
+import importlib.util
+import multiprocessing
+import os
+import sys
 import time
+import uuid
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from ptctrl.errors import PtctrlError
-from ptctrl.sweep.backends import Payload as Payload
-from ptctrl.sweep.backends import (
-    _default_workers,
-    _progress_bar,
-    _run_dask,
-    _run_in_process,
-    _run_local,
-    evaluate_case,
-)
-from ptctrl.sweep.results import (
-    STATUS_COLUMNS,
-    SweepResult,
-    _table,
-    default_output,
-    parquet_available,
-    write_table,
-)
-from ptctrl.sweep.task_base import SweepTask, TaskVariable
-from ptctrl.sweep.tasks import (
-    TASK_ALIASES,
-    TASKS,
-    ConverterCharacteristicTask,
-    CycleTask,
-    OperatingPointTask,
-    make_task,
-)
+from ptctrl.sweep.results import SweepResult, case_table
+from ptctrl.sweep.tasks import make_task
 
 if TYPE_CHECKING:
     from ptctrl.sweep.spec_types import SweepSpec
 
-__all__ = [
-    "STATUS_COLUMNS",
-    "TASKS",
-    "TASK_ALIASES",
-    "ConverterCharacteristicTask",
-    "CycleTask",
-    "OperatingPointTask",
-    "SweepResult",
-    "SweepTask",
-    "TaskVariable",
-    "default_output",
-    "evaluate_case",
-    "make_task",
-    "parquet_available",
-    "run_sweep",
-    "write_table",
-]
+__all__ = ["Payload", "evaluate_case", "run_sweep"]
+
+_DASK_HINT = "pip install 'ptctrl[sweep]' (or: pip install 'dask[distributed]' tqdm)"
+
+
+# -- one case ---------------------------------------------------------------------------------
+def _one_line(text: str) -> str:
+    return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
+def evaluate_case(
+    task: str, options: Mapping[str, Any], index: int, values: Mapping[str, float]
+) -> dict[str, Any]:
+    """Evaluate one case in a worker; never raises.
+
+    Parameters
+    ----------
+    task, options
+        Task name and options (the task is built once per worker process).
+    index
+        Case number (returned with the result).
+    values
+        The case's variables by name (SI).
+
+    Returns
+    -------
+    dict
+        ``{"case", "status", "outputs", "error_type", "error_message"}``; ``status`` is
+        ``"ok"`` or ``"failed"`` (any exception, with its type name and message).
+    """
+    try:
+        outputs = make_task(task, options).evaluate(values)
+        return {
+            "case": index,
+            "status": "ok",
+            "outputs": {k: float(v) for k, v in outputs.items()},
+            "error_type": "",
+            "error_message": "",
+        }
+    except Exception as exc:  # recorded per case, never fatal
+        return _failure(index, exc)
+
+
+def _failure(index: int, exc: BaseException) -> dict[str, Any]:
+    return {
+        "case": index,
+        "status": "failed",
+        "outputs": {},
+        "error_type": type(exc).__name__,
+        "error_message": _one_line(str(exc)) or repr(exc),
+    }
+
+
+# -- progress ---------------------------------------------------------------------------------
+class _NoProgress:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress_bar(progress: bool | None, total: int, desc: str) -> Any:
+    """A tqdm bar on stderr; ``None``: only if tqdm is installed and stderr is a terminal."""
+    if progress is False:
+        return _NoProgress()
+    available = importlib.util.find_spec("tqdm") is not None
+    if progress is None and not (available and sys.stderr.isatty()):
+        return _NoProgress()
+    if not available:
+        raise PtctrlError(f"the progress bar needs tqdm: {_DASK_HINT}")
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="case", file=sys.stderr, dynamic_ncols=True)
+
+
+# -- backends ---------------------------------------------------------------------------------
+def _default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+Payload = tuple[str, dict[str, Any], int, dict[str, float]]
+
+
+def _run_in_process(payloads: Sequence[Payload], bar: Any) -> list[dict[str, Any]]:
+    results = []
+    for payload in payloads:
+        results.append(evaluate_case(*payload))
+        bar.update(1)
+    return results
+
+
+#: Modules the fork server imports once, so that workers start with them loaded.
+_PRELOAD = ("__main__", "ptctrl.sweep.runner", "ptctrl.analysis.converter_characteristic")
+
+
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """Start method of the local pool: a fork server where there is one, else spawn.
+
+    Workers never fork the calling process (which may run threads, e.g. a Dask client),
+    and the fork server imports ptctrl once instead of once per worker.
+    """
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(list(_PRELOAD))
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+def _run_local(payloads: Sequence[Payload], workers: int, bar: Any) -> list[dict[str, Any]]:
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    results: list[dict[str, Any] | None] = [None] * len(payloads)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context())
+    try:
+        futures = {pool.submit(evaluate_case, *p): n for n, p in enumerate(payloads)}
+        for future in as_completed(futures):
+            n = futures[future]
+            try:
+                results[n] = future.result()
+            except Exception as exc:  # a worker died (BrokenProcessPool) or unpicklable
+                results[n] = _failure(payloads[n][2], exc)
+            bar.update(1)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    return [r for r in results if r is not None]
+
+
+def _import_distributed() -> Any:
+    try:
+        import distributed
+    except ImportError:
+        raise PtctrlError(f"--scheduler needs dask.distributed: {_DASK_HINT}") from None
+    return distributed
+
+
+def _run_dask(
+    scheduler: Any, payloads: Sequence[Payload], bar: Any, timeout: float
+) -> tuple[list[dict[str, Any]], int, str]:
+    distributed = _import_distributed()
+    own = isinstance(scheduler, str)
+    if own:
+        try:
+            client = distributed.Client(scheduler, timeout=timeout, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise PtctrlError(
+                f"cannot connect to the Dask scheduler at {scheduler}: {_one_line(str(exc))}"
+            ) from None
+    else:
+        client = scheduler
+    try:
+        address = str(client.scheduler.address)
+        n_workers = len(client.scheduler_info().get("workers", {}))
+        prefix = f"ptctrl-sweep-{uuid.uuid4().hex[:12]}"
+        futures = [
+            client.submit(evaluate_case, *p, key=f"{prefix}-{n}", pure=False)
+            for n, p in enumerate(payloads)
+        ]
+        position = {f.key: n for n, f in enumerate(futures)}
+        results: list[dict[str, Any] | None] = [None] * len(payloads)
+        for future in distributed.as_completed(futures, loop=client.loop):
+            n = position[future.key]
+            try:
+                results[n] = future.result()
+            except Exception as exc:  # KilledWorker, unpicklable result, worker import error
+                results[n] = _failure(payloads[n][2], exc)
+            bar.update(1)
+        return [r for r in results if r is not None], n_workers, address
+    finally:
+        if own:
+            client.close()
 
 
 def run_sweep(
@@ -139,7 +281,7 @@ def run_sweep(
     wall = time.perf_counter() - t0
     return SweepResult(
         spec=spec,
-        table=_table(spec, swept, outputs, results),
+        table=case_table(spec, swept, outputs, results),
         backend=backend,
         workers=n_workers,
         wall_time_s=wall,

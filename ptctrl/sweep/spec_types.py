@@ -77,7 +77,7 @@ class SweepSpec:
     kind
         ``"grid"`` or ``"monte_carlo"``.
     task
-        Canonical task name (a key of :data:`ptctrl.sweep.runner.TASKS`).
+        Canonical task name (a key of :data:`ptctrl.sweep.tasks.TASKS`).
     options
         Task options as written (file paths resolved against the spec's folder).
     fixed
