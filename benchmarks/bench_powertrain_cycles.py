@@ -1,7 +1,7 @@
 """MVEM powertrain on the four standard cycles with the rule-based driver.
 
 Prints per cycle the real-time factor and the KPIs of issue 5 (tracking, fuel, energy).
-Integrators are JIT-compiled and cached on disk (``ptctrl.sim.compiled``); the first run
+Integrators are JIT-compiled and cached on disk (``ptctrl.cache``); the first run
 of a cycle may pay compilation, reported separately as ``compile_time``; the real-time
 factor is that of a second, warm run in the same process. Baseline for the ratio: the
 same run without JIT.

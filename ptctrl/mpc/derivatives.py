@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ptctrl.mpc.jit import compiled_function
+from ptctrl.cache import shared_library_function
 from ptctrl.mpc.transcription import Transcription
 
 __all__ = ["NlpDerivatives", "nlp_derivatives", "structure"]
@@ -97,7 +97,7 @@ def nlp_derivatives(tr: Transcription, *, jit: bool = True) -> NlpDerivatives:
     st = structure(tr)
     N, nX, nU, nh = tr.N, tr.nX, tr.nU, tr.nh
     nV = nX + nU
-    comp = compiled_function if jit else (lambda f: f)
+    comp = shared_library_function if jit else (lambda f: f)
     jac = comp(tr.stage_jac).map(N)
     term = comp(tr.terminal_jac)
     hess = comp(_stage_hessian(tr)).map(N)

@@ -27,9 +27,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ptctrl.cache import shared_library_function
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.derivatives import nlp_derivatives, structure
-from ptctrl.mpc.jit import compiled_function
 from ptctrl.mpc.transcription import Transcription
 
 __all__ = ["SOLVERS", "MpcSolver", "SolveResult", "make_solver"]
@@ -186,10 +186,10 @@ class RtiSolver(MpcSolver):
         #: False, :attr:`SolveResult.cost` is the cost at the linearisation point.
         self.report_cost = iterations != 1
         N, nX, nU, nh = tr.N, tr.nX, tr.nU, tr.nh
-        stage_jac = compiled_function(tr.stage_jac) if jit else tr.stage_jac
+        stage_jac = shared_library_function(tr.stage_jac) if jit else tr.stage_jac
         self._jac = stage_jac.map(N)
-        self._term = compiled_function(tr.terminal_jac) if jit else tr.terminal_jac
-        stage = compiled_function(tr.stage) if jit else tr.stage
+        self._term = shared_library_function(tr.terminal_jac) if jit else tr.terminal_jac
+        stage = shared_library_function(tr.stage) if jit else tr.stage
         self._stage = stage.map(N)
         st = structure(tr)
         self._H_sp, self._A_sp = st.H, st.A

@@ -50,7 +50,7 @@ class SolverOptions:
     jit
         Compile each mode's integrator to machine code (about twice as fast per step;
         ~0.5 s to compile a mode the first time, then loaded from the disk cache of
-        :mod:`ptctrl.sim.compiled`). Ignored when no C compiler is found.
+        :mod:`ptctrl.cache`). Ignored when no C compiler is found.
     """
 
     rtol: float = 1e-8

@@ -19,11 +19,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ptctrl.cache import compiler_available, jit_function, jit_integrator
 from ptctrl.errors import SimulationError
 from ptctrl.plant.dae import ModeDae
 from ptctrl.plant.plant import Plant
 from ptctrl.sim.buffered import BufferedFunction
-from ptctrl.sim.compiled import compiled_function, compiled_integrator, compiler_available
 from ptctrl.sim.options import Event, SolverOptions
 
 __all__ = ["Event", "Simulator", "SolverOptions"]
@@ -134,7 +134,7 @@ class Simulator:
             # nothing to integrate (all motion grounded, no other states)
             integrator = None
         elif self.options.jit and compiler_available():
-            integrator, seconds = compiled_integrator("sim", solver, scaled, opts)
+            integrator, seconds = jit_integrator("sim", solver, scaled, opts)
             self.compile_time_s += seconds
         else:
             integrator = ca.integrator(f"sim_{len(self._tools)}", solver, scaled, 0.0, 1.0, opts)
@@ -157,10 +157,10 @@ class Simulator:
         if self.options.jit and compiler_available():
             # evaluated at every step and event; in the virtual machine the guard rates (the
             # whole right-hand side) cost about as much as a short integrator call
-            observe, seconds = compiled_function(observe)
+            observe, seconds = jit_function(observe)
             self.compile_time_s += seconds
             if dae.reset_info:
-                resets, seconds = compiled_function(resets)
+                resets, seconds = jit_function(resets)
                 self.compile_time_s += seconds
         return _ModeTools(
             dae=dae,

@@ -25,7 +25,7 @@ serves every spark advance and burn duration, can be ``map``-ped over many cycle
 CasADi's forward sensitivities flow through the whole chain (used by
 :mod:`ptctrl.analysis.engine_sensitivity`). States are scaled (bar, 1000 K, 100 J).
 With ``jit=True`` the right-hand sides are compiled to C and the chain is cached on disk
-(:func:`ptctrl.sim.compiled.cache_dir`).
+(:func:`ptctrl.cache.cache_dir`).
 
 Energy: work ``W = ∫p dV`` and wall heat ``Q`` are integrated with the states; the
 balance ``U(IVC) − U(EVO) = W + Q`` (``U`` including the releasable chemical energy)
@@ -42,10 +42,10 @@ from dataclasses import asdict
 import casadi as ca
 import numpy as np
 
+from ptctrl.cache import cached_jit_function, compiler_available, jit_options
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine import gas as mv_gas
 from ptctrl.plant.engine.cylinder import burn, burned_kinetics, geometry, solution, thermo
-from ptctrl.plant.engine.cylinder.cache import cached_function, jit_options
 from ptctrl.plant.engine.cylinder.conditions import (
     BlizardKeckLaw,
     CycleConditions,
@@ -54,7 +54,6 @@ from ptctrl.plant.engine.cylinder.conditions import (
 )
 from ptctrl.plant.engine.cylinder.rk4 import rk4_phase
 from ptctrl.plant.engine.cylinder.solution import ClosedCycleSolution
-from ptctrl.sim.compiled import compiler_available
 
 __all__ = [
     "PHASES",
@@ -554,7 +553,7 @@ class ClosedCycleModel:
         """``closed_cycle(P) -> (x_compression, x_combustion, x_expansion, angles, summary)``."""
         if self._function is None:
             if self.jit:
-                self._function, self.compile_time_s = cached_function(
+                self._function, self.compile_time_s = cached_jit_function(
                     f"closed_cycle_{self.burn}", self._key(), self._build_chain
                 )
             else:

@@ -34,12 +34,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ptctrl.cache import cached_jit_function, compiler_available, jit_options
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine import gas
 from ptctrl.plant.engine.cylinder import crank_window, geometry, thermo
-from ptctrl.plant.engine.cylinder.cache import cached_function, jit_options
 from ptctrl.plant.engine.cylinder.closed_cycle import SCALES, ClosedCycleModel
-from ptctrl.sim.compiled import compiler_available
 
 __all__ = ["CycleRecord", "CycleResolvedEngine", "DynoLoad", "MultiCycleResult"]
 
@@ -261,7 +260,7 @@ class CycleResolvedEngine:
         for this instance's parameter values (folded in as constants)."""
         if self._window is None:
             if self.jit:
-                self._window, seconds = cached_function(
+                self._window, seconds = cached_jit_function(
                     "crank_window", self._key(), self._build_window
                 )
                 self.compile_time_s += seconds

@@ -1,0 +1,299 @@
+"""The compiled-code cache: CasADi Functions compiled to C once and kept on disk.
+
+CasADi evaluates expression graphs in a virtual machine; compiled to C, an integrator's
+right-hand side (and the Jacobians CVODES/IDAS derive from it) costs about half, the MPC's
+stage function 10–30× less. Compiling takes ~0.5 s or more per function, so the result is
+stored under a key hashed from the function's serialised expressions, its options and the
+CasADi version, and later runs (and the command line) load it without compiling.
+
+Two ways of compiling share the folder, the key scheme and the staging:
+
+* **shell JIT, binary embedded** (:func:`cached_jit_function`, :func:`jit_function`,
+  :func:`jit_integrator`): CasADi's ``jit`` options (:func:`jit_options`, ``-O2``) compile
+  the generated C and ``jit_serialize="embed"`` puts the binary into the serialised
+  function (``<name>-<key>.casadi``). For functions that CasADi builds around the compiled
+  parts (integrators, MX chains of integrators): the simulator and the crank-angle engine.
+* **shared library** (:func:`shared_library_function`, ``-O1`` by default): the function's
+  C source from :class:`casadi.CodeGenerator` compiled to ``<name>-<key>.so`` and loaded as
+  a :func:`casadi.external`. For plain SX functions called many times per solve: the MPC.
+
+Everything is built in a temporary folder inside the cache folder (CasADi writes its
+generated C into the working directory, so compiling works there) and moved to its final
+name by an atomic rename, so parallel runs never read a half-written file; the temporary
+folder goes as a whole, and a warm run (everything loaded) writes nothing.
+
+The cache folder is ``$PTCTRL_CACHE_DIR`` or ``~/.cache/ptctrl``; delete it freely.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+__all__ = [
+    "cache_dir",
+    "cached_jit_function",
+    "compiler_available",
+    "jit_function",
+    "jit_integrator",
+    "jit_options",
+    "shared_library_function",
+]
+
+#: Shared libraries loaded in this process, by cache key (a second load of the same
+#: library would only cost time).
+_LOADED: dict[str, ca.Function] = {}
+
+
+def cache_dir() -> Path:
+    """Folder of the compiled-code cache (created on use)."""
+    root = os.environ.get("PTCTRL_CACHE_DIR") or Path.home() / ".cache" / "ptctrl"
+    return Path(root)
+
+
+def compiler_available() -> bool:
+    """True when a C compiler for CasADi's shell JIT is on the PATH."""
+    return shutil.which("gcc") is not None or shutil.which("cc") is not None
+
+
+def _compiler() -> str:
+    return shutil.which("gcc") or shutil.which("cc") or "cc"
+
+
+# -- shell JIT, binary embedded in the serialised function ---------------------------------
+def jit_options(folder: str, name: str) -> dict[str, Any]:
+    """CasADi options that compile a function's generated C in ``folder`` (shell JIT, ``-O2``).
+
+    The binary is embedded in the serialised function (``jit_serialize="embed"``), so a
+    saved function loads without the compiler. Callers that hash their own cache key
+    include ``jit_options("", "")["jit_options"]["flags"]`` in it.
+    """
+    return {
+        "jit": True,
+        "compiler": "shell",
+        "jit_serialize": "embed",
+        "jit_cleanup": False,
+        "jit_name": name,
+        "jit_options": {
+            "flags": ["-O2"],
+            "directory": folder + os.sep,
+            "verbose": False,
+            "cleanup": False,  # the temporary folder goes as a whole
+        },
+    }
+
+
+def cached_jit_function(
+    name: str, key: str, build: Callable[[dict[str, Any]], ca.Function]
+) -> tuple[ca.Function, float]:
+    """``build(jit_options)`` once, kept in the cache as ``<name>-<key>.casadi``.
+
+    Parameters
+    ----------
+    name
+        Name of the function (and of its generated C).
+    key
+        Hash of everything the function depends on: it must change whenever the
+        expressions or options do.
+    build
+        Builds the function with the given JIT options (see :func:`jit_options`); called
+        with the working directory in a temporary folder of the cache.
+
+    Returns
+    -------
+    (function, compile_time_s)
+        ``compile_time_s`` is 0 for a cache hit.
+    """
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}-{key}.casadi"
+    if path.is_file():
+        loaded = _load_embedded(path)
+        if loaded is not None:
+            return loaded, 0.0
+        path.unlink(missing_ok=True)  # stale or truncated: rebuild
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        # marks a folder in use (see _remove_extracted)
+        (Path(tmp) / _BUILDING).touch()
+        # CasADi writes the generated C into the working directory: work in the temp folder
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            compiled = build(jit_options(tmp, name))
+        finally:
+            os.chdir(cwd)
+        staging = Path(tmp) / path.name
+        compiled.save(str(staging))
+        staging.replace(path)  # atomic: parallel runs never read a half-written file
+    return compiled, time.perf_counter() - t0
+
+
+def _load_embedded(path: Path) -> ca.Function | None:
+    """Load a function with embedded binaries, or ``None`` if it does not load.
+
+    Loading writes each embedded binary back to the folder it was compiled in (the build's
+    temporary folder, recreated); once loaded, the binaries are mapped into the process and
+    the folder goes again (:func:`_remove_extracted`). A concurrent run doing the same can
+    remove the folder before CasADi opens the file, so a failed load is tried once more.
+    """
+    for _ in range(2):
+        try:
+            return ca.Function.load(str(path))
+        except RuntimeError:
+            continue
+        finally:
+            _remove_extracted(path.parent)
+    return None
+
+
+#: A file that marks a build folder as in use.
+_BUILDING = ".building"
+#: Prefix of the binaries CasADi's shell compiler writes (at build and at load).
+_SHELL_BINARY = "tmp_casadi_compiler_shell"
+
+
+def _remove_extracted(folder: Path) -> None:
+    """Remove the folders that loading functions with embedded binaries recreated in ``folder``.
+
+    Such a folder holds only extracted binaries (``tmp_casadi_compiler_shell*.so``) and
+    the empty C files CasADi's importer opens on load. A build folder always holds more
+    (the :data:`_BUILDING` mark, the generated C, object files) and is left alone.
+    """
+    for entry in folder.iterdir():
+        if not (entry.name.startswith("tmp") and entry.is_dir()):
+            continue
+        try:
+            files = list(entry.iterdir())
+            binaries = [f for f in files if f.name.startswith(_SHELL_BINARY) and f.suffix == ".so"]
+            rest = [f for f in files if f not in binaries]
+            leftover = binaries and all(f.suffix == ".c" and f.stat().st_size == 0 for f in rest)
+        except OSError:  # removed meanwhile by a concurrent run
+            continue
+        if leftover:
+            shutil.rmtree(entry, ignore_errors=True)
+
+
+def jit_integrator(
+    name: str, solver: str, dae: dict[str, ca.SX], opts: dict[str, Any]
+) -> tuple[ca.Function, float]:
+    """A JIT-compiled integrator of ``dae`` over ``[0, 1]``, from the cache when possible.
+
+    The key hashes the DAE (``x, z, p -> ode, alg, quad``), the solver, its options and
+    the CasADi version.
+
+    Returns
+    -------
+    (integrator, compile_time_s)
+        ``compile_time_s`` is 0 for a cache hit.
+    """
+    fn = ca.Function(
+        "dae",
+        [dae["x"], dae["z"], dae["p"]],
+        [dae["ode"], dae["alg"], dae.get("quad", ca.SX(0, 1))],
+    )
+    h = hashlib.sha256()
+    h.update(fn.serialize().encode())
+    h.update(repr(sorted(opts.items())).encode())
+    h.update(solver.encode())
+    h.update(ca.__version__.encode())
+    return cached_jit_function(
+        name,
+        h.hexdigest()[:32],
+        lambda jit: ca.integrator(name, solver, dae, 0.0, 1.0, {**opts, **jit}),
+    )
+
+
+def jit_function(fn: ca.Function) -> tuple[ca.Function, float]:
+    """``fn`` (an SX function) JIT-compiled, from the cache when possible.
+
+    For the small functions called at every step and event (guards and their rates, state
+    resets), whose evaluation in the virtual machine costs about as much as a short
+    integrator call.
+
+    Returns
+    -------
+    (function, compile_time_s)
+        ``compile_time_s`` is 0 for a cache hit.
+    """
+    h = hashlib.sha256()
+    h.update(fn.serialize().encode())
+    h.update(ca.__version__.encode())
+    name = fn.name()
+    ins = [fn.sx_in(i) for i in range(fn.n_in())]
+    outs = fn.call(ins)
+    return cached_jit_function(
+        name,
+        h.hexdigest()[:32],
+        lambda jit: ca.Function(name, ins, outs, fn.name_in(), fn.name_out(), jit),
+    )
+
+
+# -- shared library loaded as an external ---------------------------------------------------
+def shared_library_function(fn: ca.Function, *, flags: tuple[str, ...] = ("-O1",)) -> ca.Function:
+    """``fn`` as a compiled external, built on first use and cached as ``<name>-<key>.so``.
+
+    Falls back to ``fn`` itself when no C compiler is found or compiling fails (the
+    virtual machine gives the same numbers, only slower).
+
+    Parameters
+    ----------
+    fn
+        A CasADi Function (SX graphs compile best).
+    flags
+        Compiler optimisation flags.
+    """
+    if not compiler_available():
+        return fn
+    h = hashlib.sha256()
+    h.update(fn.serialize().encode())
+    h.update(ca.__version__.encode())
+    h.update(" ".join(flags).encode())
+    key = f"{fn.name()}-{h.hexdigest()[:24]}"
+    if key in _LOADED:
+        return _LOADED[key]
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    lib = folder / f"{key}.so"
+    if not lib.is_file():
+        try:
+            _build_library(fn, lib, flags)
+        except (OSError, subprocess.CalledProcessError, RuntimeError):
+            return fn
+    try:
+        ext = ca.external(fn.name(), str(lib))
+    except RuntimeError:
+        lib.unlink(missing_ok=True)
+        return fn
+    _LOADED[key] = ext
+    return ext
+
+
+def _build_library(fn: ca.Function, lib: Path, flags: tuple[str, ...]) -> None:
+    """Generate ``fn``'s C in a temporary folder, compile it and move the library to ``lib``."""
+    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+        source = Path(tmp) / f"{fn.name()}.c"
+        cg = ca.CodeGenerator(source.name, {"with_header": False})
+        cg.add(fn)
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            cg.generate()
+        finally:
+            os.chdir(cwd)
+        staging = Path(tmp) / "lib.so"
+        subprocess.run(
+            [_compiler(), *flags, "-fPIC", "-shared", str(source), "-o", str(staging), "-lm"],
+            check=True,
+            capture_output=True,
+        )
+        staging.replace(lib)  # atomic (same folder): parallel runs never load half a file
