@@ -9,7 +9,14 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["UNIT_FACTORS", "convert_to_si", "rad_s_to_rpm", "rpm_to_rad_s"]
+__all__ = [
+    "UNIT_FACTORS",
+    "convert_to_si",
+    "kmh_to_m_s",
+    "m_s_to_kmh",
+    "rad_s_to_rpm",
+    "rpm_to_rad_s",
+]
 
 # unit -> (SI unit it converts to, factor): value_si = factor * value
 UNIT_FACTORS: dict[str, tuple[str, float]] = {
@@ -75,3 +82,13 @@ def rpm_to_rad_s(speed_rpm: float) -> float:
 def rad_s_to_rpm(speed_rad_s: float) -> float:
     """Convert a rotational speed from rad/s to rpm."""
     return speed_rad_s * 30.0 / math.pi
+
+
+def m_s_to_kmh(speed_m_s: float) -> float:
+    """Convert a speed from m/s to km/h."""
+    return speed_m_s * 3.6
+
+
+def kmh_to_m_s(speed_kmh: float) -> float:
+    """Convert a speed from km/h to m/s."""
+    return speed_kmh / 3.6

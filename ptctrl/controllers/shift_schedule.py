@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ptctrl.units import m_s_to_kmh
+
 __all__ = ["LockupSchedule", "ShiftSchedule"]
 
 
@@ -40,7 +42,7 @@ class ShiftSchedule:
         """New gear if the schedule shifts at ``t`` (else ``None``)."""
         if t - self._last_shift_t < self.min_dwell_s:
             return None
-        v = speed_mps * 3.6
+        v = m_s_to_kmh(speed_mps)
         g = self.gear
         if g <= len(self.upshift_kmh) and v > self.upshift_kmh[g - 1]:
             target = g + 1
@@ -71,7 +73,7 @@ class LockupSchedule:
 
     def update(self, speed_mps: float, gear: int, shifting: bool) -> bool | None:
         """New engagement state if it changes (else ``None``)."""
-        v = speed_mps * 3.6
+        v = m_s_to_kmh(speed_mps)
         want = self.engaged
         if shifting or gear not in self.gears or v < self.release_kmh:
             want = False

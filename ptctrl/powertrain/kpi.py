@@ -8,6 +8,7 @@ import numpy as np
 
 from ptctrl.cycles import DriveCycle
 from ptctrl.sim.closed_loop import ClosedLoopResult
+from ptctrl.units import m_s_to_kmh
 
 __all__ = ["FUEL_DENSITY", "FUEL_RATE", "CycleKpis", "cycle_kpis"]
 
@@ -49,7 +50,7 @@ def cycle_kpis(run: ClosedLoopResult, cycle: DriveCycle) -> CycleKpis:
     res = run.result
     t = res.t
     v = res["vehicle.v"]
-    error_kmh = (np.asarray(cycle.speed_at(t)) - v) * 3.6
+    error_kmh = m_s_to_kmh(np.asarray(cycle.speed_at(t)) - v)
     distance = float(res["vehicle.s"][-1] - res["vehicle.s"][0])
     if FUEL_RATE in res.signal_integrals:
         fuel_kg = float(res.integral(FUEL_RATE)[-1] - res.integral(FUEL_RATE)[0])

@@ -6,16 +6,16 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from ptctrl.controllers import BaselineController
 from ptctrl.cycles import DriveCycle
 from ptctrl.plant import Plant
+from ptctrl.plant.driveline import RoadLoad
 from ptctrl.powertrain.builder import build_powertrain, default_parameters, solver_defaults
 from ptctrl.powertrain.energy import energy_breakdown
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
 from ptctrl.powertrain.standstill import standstill_state
 from ptctrl.sim import ClosedLoopResult, Controller, SolverOptions, simulate_closed_loop
+from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -27,17 +27,10 @@ ROAD = {"vehicle.grade": 0.0, "vehicle.wind": 0.0}
 
 
 def baseline_controller(cycle: DriveCycle, params: Mapping[str, float]) -> BaselineController:
-    """Driver + Table 3.3 schedule tuned from the vehicle parameters."""
-    m = float(params.get("vehicle.m", 1417.0))
-    g = float(params.get("vehicle.g", 9.81))
-    c_r = float(params.get("vehicle.c_r", 0.012))
-    f2 = (
-        0.5
-        * float(params.get("vehicle.c_d", 0.35))
-        * float(params.get("vehicle.A_front", 2.58))
-        * 1.2
-    )
-    return BaselineController(cycle, mass=m, road_load=(c_r * m * g, f2))
+    """Driver + Table 3.3 schedule tuned from the vehicle parameters (the driver's
+    feed-forward uses the plant's :class:`~ptctrl.plant.driveline.RoadLoad`)."""
+    road = RoadLoad.from_parameters(params)
+    return BaselineController(cycle, mass=road.m, road_load=(road.f0, road.f2))
 
 
 @dataclass(frozen=True)
@@ -60,7 +53,7 @@ class CycleRun:
         t = res.t
         fig, ax = plt.subplots(5, 1, sharex=True, figsize=(9, 10))
         ax[0].plot(self.cycle.time, self.cycle.speed_kmh, "k--", lw=1, label="cycle")
-        ax[0].plot(t, res["vehicle.v"] * 3.6, lw=1.2, label="vehicle")
+        ax[0].plot(t, m_s_to_kmh(res["vehicle.v"]), lw=1.2, label="vehicle")
         ax[0].set_ylabel("speed [km/h]")
         ax[0].legend(loc="upper right")
         ax[1].step(t, res.mode("gearbox.gear"), where="post")
@@ -69,7 +62,7 @@ class CycleRun:
         ax[2].plot(t, res["brake.command"], label="brake")
         ax[2].set_ylabel("pedal [1]")
         ax[2].legend(loc="upper right")
-        ax[3].plot(t, res["engine.w"] * 30 / np.pi)
+        ax[3].plot(t, rad_s_to_rpm(res["engine.w"]))
         ax[3].set_ylabel("engine [rpm]")
         ax[4].plot(t, res["engine.fuel_rate"] * 1e3)
         ax[4].set_ylabel("fuel [g/s]")

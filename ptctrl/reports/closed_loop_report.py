@@ -11,6 +11,7 @@ import numpy as np
 
 from ptctrl.powertrain.runs import CycleRun
 from ptctrl.reports.html import HtmlPage
+from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
 __all__ = ["write_closed_loop_report"]
 
@@ -33,10 +34,10 @@ def _comparison_figure(runs: Mapping[str, CycleRun]):  # type: ignore[no-untyped
     ax[0].plot(first.cycle.time, first.cycle.speed_kmh, "k--", lw=1, label="cycle")
     for name, run in runs.items():
         res = run.run.result
-        ax[0].plot(res.t, res["vehicle.v"] * 3.6, lw=1.1, label=name)
+        ax[0].plot(res.t, m_s_to_kmh(res["vehicle.v"]), lw=1.1, label=name)
         ax[1].step(res.t, res.mode("gearbox.gear"), where="post", label=name)
         ax[2].plot(res.t, res["engine.throttle"], lw=1.0, label=name)
-        ax[3].plot(res.t, res["engine.w"] * 30 / np.pi, lw=1.0, label=name)
+        ax[3].plot(res.t, rad_s_to_rpm(res["engine.w"]), lw=1.0, label=name)
     for a, label in zip(ax, ("speed [km/h]", "gear", "throttle [1]", "engine [rpm]"), strict=True):
         a.set_ylabel(label)
         a.grid(True, alpha=0.3)
