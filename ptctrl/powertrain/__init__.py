@@ -5,7 +5,9 @@ from ptctrl.powertrain.builder import (
     build_powertrain,
     default_parameters,
     mean_value_parameters,
+    powertrain_value,
     solver_defaults,
+    wire_powertrain,
 )
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
 from ptctrl.powertrain.runs import CycleRun, baseline_controller, run_cycle, standstill_state
@@ -19,7 +21,9 @@ __all__ = [
     "cycle_kpis",
     "default_parameters",
     "mean_value_parameters",
+    "powertrain_value",
     "run_cycle",
     "solver_defaults",
     "standstill_state",
+    "wire_powertrain",
 ]

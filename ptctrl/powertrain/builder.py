@@ -3,31 +3,64 @@
 engine ─ converter (pump | turbine) ─ gearbox ─ output_shaft ─ final_drive ─ drive_shaft
        ─ wheel ┬ brake
                └ tire ─ vehicle
+
+:func:`wire_powertrain` owns these connections; :func:`build_powertrain` (the simulated
+plant, also the driveline analysis's plant with a torque input on the crank) and the MPC's
+reduced control model (:func:`ptctrl.mpc.control_model.control_model_plant`) are wired by
+it. :func:`powertrain_value` reads a parameter of these parts with the declared default
+of its component class.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
+import itertools
+from collections.abc import Mapping, Sequence
+from typing import Any
 
-from ptctrl.errors import AssemblyError
+from ptctrl.errors import AssemblyError, ParameterError
 from ptctrl.plant import Component, Plant, PlantBuilder
+from ptctrl.plant.connectors import Port
 from ptctrl.plant.converter import TorqueConverter
 from ptctrl.plant.driveline import AutomaticGearbox, DiscBrake, Tire, Vehicle
 from ptctrl.plant.library import IdealGear, Inertia, SpringDamper
 from ptctrl.plant.parameters import ParameterSet, load_parameters, packaged_parameter_file
 from ptctrl.sim import SolverOptions
+from ptctrl.units import rpm_to_rad_s
 
 __all__ = [
+    "DRIVELINE_PARTS",
     "ENGINES",
     "build_powertrain",
     "default_parameters",
+    "engine_class",
     "mean_value_parameters",
+    "powertrain_value",
     "solver_defaults",
+    "wire_powertrain",
 ]
 
 #: Engine variants :func:`build_powertrain` knows.
 ENGINES = ("mvem", "multicycle")
+
+#: The parts after the engine, crank to road: component name and class.
+DRIVELINE_PARTS: tuple[tuple[str, type[Component]], ...] = (
+    ("converter", TorqueConverter),
+    ("gearbox", AutomaticGearbox),
+    # the gearbox output shaft's inertia keeps its speed a state while a shift clutch
+    # slips (a massless node between a slipping clutch and the shaft would only be held
+    # by the shaft damper, and its power flow could flip at every event)
+    ("output_shaft", Inertia),
+    ("final_drive", IdealGear),
+    ("drive_shaft", SpringDamper),
+    ("wheel", Inertia),
+    ("brake", DiscBrake),
+    ("tire", Tire),
+    ("vehicle", Vehicle),
+)
+
+#: The rotating shaft line from the converter to the wheel, in order (the brake and the
+#: tire hang on the wheel, the vehicle on the tire).
+_SHAFT_LINE = ("converter", "gearbox", "output_shaft", "final_drive", "drive_shaft", "wheel")
 
 _PARAMETER_FILES = {
     "mvem": ("sedan_engine_mvem", "honda_crv_converter", "sedan_driveline"),
@@ -35,21 +68,92 @@ _PARAMETER_FILES = {
 }
 
 
-def _engine(variant: str) -> Component:
+def engine_class(variant: str = "mvem") -> type[Component]:
+    """The component class of engine ``variant`` (one of :data:`ENGINES`).
+
+    Raises
+    ------
+    AssemblyError
+        An unknown variant.
+    """
     if variant == "mvem":
         from ptctrl.plant.engine import MeanValueEngine
 
-        return MeanValueEngine("engine")
+        return MeanValueEngine
     if variant == "multicycle":
         from ptctrl.plant.engine.multicycle import MultiCycleEngine
 
-        # the powertrain starts at idle (run starts settle from here, see standstill.py)
-        return MultiCycleEngine("engine", w_start=750 * math.pi / 30, p_m_start=0.35e5)
+        return MultiCycleEngine
     raise AssemblyError(f"unknown engine variant '{variant}'; known: {', '.join(ENGINES)}")
 
 
+def _engine(variant: str) -> Component:
+    cls: Any = engine_class(variant)
+    if variant == "multicycle":
+        # the powertrain starts at idle (run starts settle from here, see standstill.py)
+        return cls("engine", w_start=rpm_to_rad_s(750), p_m_start=0.35e5)
+    return cls("engine")
+
+
+def _port(part: Component, name: str) -> Port:
+    port = getattr(part, name, None)
+    if not isinstance(port, Port):
+        raise AssemblyError(f"powertrain part '{part.name}' has no port '{name}'")
+    return port
+
+
+def _ends(part: Component) -> tuple[Port, Port]:
+    """Input and output flange of a part of the shaft line (the converter: pump, turbine)."""
+    if isinstance(part, TorqueConverter):
+        return part.pump, part.turbine
+    return _port(part, "flange_a"), _port(part, "flange_b")
+
+
+def wire_powertrain(
+    b: PlantBuilder, parts: Mapping[str, Component], crank: Sequence[Component] = ()
+) -> None:
+    """Connect the powertrain's parts (added to ``b``) as drawn in the module docstring.
+
+    Parameters
+    ----------
+    b
+        The builder the parts were added to.
+    parts
+        Components by their place: ``"engine"`` and the names of :data:`DRIVELINE_PARTS`.
+        A reduced model may put another component in a place (an inertia for the
+        converter, an ideal gear for the gearbox, a rolling wheel for the tire) or leave
+        out ``"drive_shaft"`` (its neighbours are then joined directly).
+    crank
+        Further components on the crank, each joined at its ``flange`` to the converter
+        input (e.g. a torque source adding a disturbance to the engine torque).
+
+    Raises
+    ------
+    AssemblyError
+        A required part is missing, or a part lacks the port its place needs.
+    """
+    required = {"engine", *(n for n, _ in DRIVELINE_PARTS)} - {"drive_shaft"}
+    missing = sorted(required - set(parts))
+    if missing:
+        raise AssemblyError(f"powertrain parts missing: {', '.join(missing)}")
+    line = [_ends(parts[n]) for n in _SHAFT_LINE if n in parts]
+    b.connect(_port(parts["engine"], "flange"), line[0][0])
+    for part in crank:
+        b.connect(_port(part, "flange"), line[0][0])
+    for (_, out), (nxt, _) in itertools.pairwise(line):
+        b.connect(out, nxt)
+    wheel = line[-1][1]
+    b.connect(wheel, _port(parts["brake"], "flange"))
+    b.connect(wheel, _port(parts["tire"], "flange"))
+    b.connect(_port(parts["tire"], "flange_t"), _port(parts["vehicle"], "flange"))
+
+
 def build_powertrain(
-    engine: str = "mvem", *, lockup: bool = True, converter_variant: str = "hybrid"
+    engine: str = "mvem",
+    *,
+    lockup: bool = True,
+    converter_variant: str = "hybrid",
+    crank: Sequence[Component] = (),
 ) -> Plant:
     """Assemble the powertrain.
 
@@ -61,38 +165,53 @@ def build_powertrain(
         Give the converter its lock-up clutch (input ``converter.lockup_capacity``).
     converter_variant
         ``"hybrid"`` (exact modes, for simulation) or ``"smooth"`` (for MPC models).
+    crank
+        Further components on the crank (see :func:`wire_powertrain`).
 
     Returns
     -------
     Plant
-        Components ``engine``, ``converter``, ``gearbox``, ``output_shaft``, ``final_drive``,
-        ``drive_shaft``,
-        ``wheel``, ``brake``, ``tire``, ``vehicle``.
+        Components ``engine``, those of ``crank``, ``converter``, ``gearbox``,
+        ``output_shaft``, ``final_drive``, ``drive_shaft``, ``wheel``, ``brake``,
+        ``tire``, ``vehicle``.
     """
     b = PlantBuilder()
-    eng = b.add(_engine(engine))
-    tc = b.add(TorqueConverter("converter", variant=converter_variant, lockup=lockup))
-    gearbox = b.add(AutomaticGearbox("gearbox"))
-    output_shaft = b.add(Inertia("output_shaft"))
-    final_drive = b.add(IdealGear("final_drive"))
-    shaft = b.add(SpringDamper("drive_shaft"))
-    wheel = b.add(Inertia("wheel"))
-    brake = b.add(DiscBrake("brake"))
-    tire = b.add(Tire("tire"))
-    vehicle = b.add(Vehicle("vehicle"))
-    b.connect(eng.flange, tc.pump)  # type: ignore[attr-defined]
-    b.connect(tc.turbine, gearbox.flange_a)
-    # the gearbox output shaft's inertia keeps its speed a state while a shift clutch
-    # slips (a massless node between a slipping clutch and the shaft would only be held
-    # by the shaft damper, and its power flow could flip at every event)
-    b.connect(gearbox.flange_b, output_shaft.flange_a)
-    b.connect(output_shaft.flange_b, final_drive.flange_a)
-    b.connect(final_drive.flange_b, shaft.flange_a)
-    b.connect(shaft.flange_b, wheel.flange_a)
-    b.connect(wheel.flange_b, brake.flange)
-    b.connect(wheel.flange_b, tire.flange)
-    b.connect(tire.flange_t, vehicle.flange)
+    options: dict[str, dict[str, Any]] = {
+        "converter": {"variant": converter_variant, "lockup": lockup}
+    }
+    parts = {"engine": b.add(_engine(engine))}
+    for part in crank:
+        b.add(part)
+    for name, cls in DRIVELINE_PARTS:
+        parts[name] = b.add(cls(name, **options.get(name, {})))
+    wire_powertrain(b, parts, crank)
     return b.build()
+
+
+def powertrain_value(params: Mapping[str, float], path: str, engine: str = "mvem") -> float:
+    """The value of parameter ``path`` of :func:`build_powertrain`'s parts.
+
+    Taken from ``params``, else the default declared by the part's component class (the
+    engine's of variant ``engine``), so that no default is written twice.
+
+    Raises
+    ------
+    ParameterError
+        ``path`` names no parameter of the powertrain, or one without a value and
+        without a declared default.
+    """
+    if path in params:
+        return float(params[path])
+    part, _, name = path.partition(".")
+    classes = {"engine": engine_class(engine), **dict(DRIVELINE_PARTS)}
+    if part not in classes:
+        raise ParameterError(f"'{path}': the powertrain has no part '{part}'")
+    decl = classes[part].parameter_declarations().get(name)
+    if decl is None:
+        raise ParameterError(f"'{path}': {classes[part].__name__} has no parameter '{name}'")
+    if decl.default is None:
+        raise ParameterError(f"'{path}': no value given and no declared default")
+    return float(decl.default)
 
 
 def default_parameters(
