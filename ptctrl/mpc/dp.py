@@ -38,6 +38,7 @@ from ptctrl.cycles import DriveCycle
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.lockup import LockupCommand
 from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain
+from ptctrl.plant.driveline import RoadLoad
 from ptctrl.sim.closed_loop import Action
 
 if TYPE_CHECKING:
@@ -421,9 +422,7 @@ class DpController:
 
 
 def road_load(params: Mapping[str, float]) -> tuple[float, tuple[float, float]]:
-    """``(mass, (f0, f2))`` of the driver's feed-forward from the vehicle parameters."""
-    m = float(params.get("vehicle.m", 1417.0))
-    f0 = float(params.get("vehicle.c_r", 0.012)) * m * float(params.get("vehicle.g", 9.81))
-    f2 = 0.5 * float(params.get("vehicle.c_d", 0.35)) * float(params.get("vehicle.A_front", 2.58))
-    return m, (f0, f2 * float(params.get("vehicle.rho_air", 1.2)))
-
+    """``(mass, (f0, f2))`` of the driver's feed-forward: the plant's
+    :class:`~ptctrl.plant.driveline.RoadLoad` of the vehicle parameters."""
+    road = RoadLoad.from_parameters(params)
+    return road.m, (road.f0, road.f2)
