@@ -25,6 +25,7 @@ from ptctrl.mpc.estimation import FullStateFeedback, StateEstimator
 from ptctrl.mpc.problem import MpcProblem
 from ptctrl.mpc.solvers import MpcSolver, SolveResult, make_solver
 from ptctrl.mpc.transcription import Transcription, transcribe
+from ptctrl.plant.driveline import RoadLoad
 from ptctrl.sim.closed_loop import Action
 
 __all__ = ["ThrottleMpc", "predicted_gears"]
@@ -92,15 +93,8 @@ class ThrottleMpc:
         from ptctrl.powertrain import default_parameters
 
         self._params = dict(default_parameters(overrides=dict(self.params or {})))
-        m = self._params.get("vehicle.m", 1417.0)
-        road = (
-            self._params.get("vehicle.c_r", 0.012) * m * self._params.get("vehicle.g", 9.81),
-            0.5
-            * self._params.get("vehicle.c_d", 0.35)
-            * self._params.get("vehicle.A_front", 2.58)
-            * 1.2,
-        )
-        self.driver = Driver(self.cycle, m, road, self.driver_gains)
+        road = RoadLoad.from_parameters(self._params)
+        self.driver = Driver(self.cycle, road.m, (road.f0, road.f2), self.driver_gains)
         self._variants: dict[str, _Variant] = {}
         self._variant("open")  # compile the open-converter problem now, not in the loop
         self.reset(0.0)
