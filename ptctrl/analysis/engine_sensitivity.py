@@ -120,8 +120,8 @@ class _SensitivityModel(ClosedCycleModel):
     ends in step-size failures. The states, which the sensitivities follow, keep their
     tight tolerance; the finite differences check the result."""
 
-    def _options(self) -> dict:
-        return {**super()._options(), "fsens_err_con": False}
+    def integrator_options(self) -> dict:
+        return {**super().integrator_options(), "fsens_err_con": False}
 
 
 def _outputs_function(model: ClosedCycleModel) -> ca.Function:

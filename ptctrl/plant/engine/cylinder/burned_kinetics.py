@@ -63,10 +63,10 @@ def _emissions():
 def burned_zone_function(model: ClosedCycleModel, k: int) -> ca.Function:
     """``(x, θ, P) -> [T_b, p, V_b]`` of phase ``k`` (1 combustion, 2 expansion) (SX)."""
     P = ca.SX.sym("P", len(model.parameter_names))
-    q = model._unpack(P)
+    q = model.parameters_by_name(P)
     th = ca.SX.sym("theta")
     x = ca.SX.sym("x", model.state_size(k))
-    out = model._phase(k, q, th, x)
+    out = model.phase_rates(k, q, th, x)
     s, c = out["signals"], out["c"]
     T_b, p = s["T_b"], s["p"]
     V_b = s["m_b"] * c["burned"].properties(T_b, p)[3] if k == 1 else c["V"]
@@ -86,7 +86,7 @@ def fingerprint() -> str:
     return eq.equilibrium_mole_fractions.serialize() + rates.serialize()
 
 
-def _rates_integrator(model: ClosedCycleModel, n: int, k: int) -> ca.Function:
+def _rates_integrator(model: ClosedCycleModel, n: int, k: int, jit_opts: dict) -> ca.Function:
     """Integrator of ``N_NO, N_CO`` over phase ``k`` on its ``n`` output intervals.
 
     Control column ``j`` holds ``[τ_j, T_b, V_b, c_e(11)]`` at both ends of interval ``j``;
@@ -111,7 +111,7 @@ def _rates_integrator(model: ClosedCycleModel, n: int, k: int) -> ca.Function:
     grid = list(np.linspace(0.0, 1.0, n + 1)[1:])
     # NO, CO of a cycle are 1-100 µmol: 1e-8 µmol absolute is far below any figure of interest
     opts = {"abstol": 1e-8, "reltol": model.rtol, "max_num_steps": 100_000}
-    return ca.integrator(f"kinetics{k}", "cvodes", dae, 0.0, grid, {**opts, **model._jit_opts})
+    return ca.integrator(f"kinetics{k}", "cvodes", dae, 0.0, grid, {**opts, **jit_opts})
 
 
 def _sdirk_step(model: ClosedCycleModel, substeps: int) -> ca.Function:
@@ -159,24 +159,23 @@ def _sdirk_step(model: ClosedCycleModel, substeps: int) -> ca.Function:
     return ca.Function("kinetics_step", [n, u, dt], [y])
 
 
-def _sdirk_pass(model: ClosedCycleModel, n: int, k: int) -> ca.Function:
+def _sdirk_pass(model: ClosedCycleModel, n: int, k: int, jit_opts: dict) -> ca.Function:
     """``(N0, nodes [13 × (n+1)], dt) -> N at the nodes [2 × (n+1)]`` (compiled loop)."""
     acc = _sdirk_step(model, model.kinetics_substeps).mapaccum(f"kin_acc{k}", n)
     N0, nodes, dt = ca.MX.sym("N0", 2), ca.MX.sym("nodes", 13, n + 1), ca.MX.sym("dt")
     traj = acc(N0, ca.vertcat(nodes[:, :-1], nodes[:, 1:]), dt)
-    return ca.Function(
-        f"kinetics_sdirk{k}", [N0, nodes, dt], [ca.horzcat(N0, traj)], model._jit_opts
-    )
+    return ca.Function(f"kinetics_sdirk{k}", [N0, nodes, dt], [ca.horzcat(N0, traj)], jit_opts)
 
 
 def kinetics_chain(
-    model: ClosedCycleModel, P: ca.MX, thermo: list[ca.MX], bounds: list[tuple]
+    model: ClosedCycleModel, P: ca.MX, thermo: list[ca.MX], bounds: list[tuple], jit_opts: dict
 ) -> list[ca.MX]:
     """MX trajectories ``[K_combustion, K_expansion]`` (2 × samples, µmol) of NO and CO.
 
     ``thermo`` are the phase state trajectories of the chain (initial column included),
     ``bounds`` the phase angle intervals. The kinetics use every ``model.kinetics_stride``-th
-    sample as a node (the phase's sample count must be a multiple of it).
+    sample as a node (the phase's sample count must be a multiple of it). ``jit_opts`` are
+    the chain's JIT options (empty when it is not compiled), for the pass's functions.
     """
     eq, _ = _emissions()
     w = P[model.parameter_names.index("w")]
@@ -185,7 +184,7 @@ def kinetics_chain(
     T, pp, ph = ca.SX.sym("T"), ca.SX.sym("p"), ca.SX.sym("phi")
     # compiled with the model's JIT options: the equilibrium is the cost of this pass
     equilibrium = ca.Function(
-        "equilibrium", [T, pp, ph], [eq.equilibrium_mole_fractions(T, pp, ph)], model._jit_opts
+        "equilibrium", [T, pp, ph], [eq.equilibrium_mole_fractions(T, pp, ph)], jit_opts
     )
     n0 = ca.MX.zeros(2, 1)
     outs = []
@@ -203,12 +202,12 @@ def kinetics_chain(
         c_e = X_e * ca.repmat(p / (8.314462618e6 * T_b), 11, 1)
         node = ca.vertcat(T_b, V_b, c_e)
         if model.kinetics_method == "sdirk":
-            traj = _sdirk_pass(model, n, k)(n0, node, (tb - ta) / (n * w))
+            traj = _sdirk_pass(model, n, k, jit_opts)(n0, node, (tb - ta) / (n * w))
             outs.append(traj)
             n0 = traj[:, -1]
             continue
         u = ca.vertcat(ca.DM(tau[:-1]).T, node[:, :-1], node[:, 1:])
-        nf = _rates_integrator(model, n, k)(x0=n0, u=u, p=ca.vertcat(w, ta, tb))["xf"]
+        nf = _rates_integrator(model, n, k, jit_opts)(x0=n0, u=u, p=ca.vertcat(w, ta, tb))["xf"]
         outs.append(ca.horzcat(n0, nf))
         n0 = nf[:, -1]
     return outs

@@ -174,7 +174,6 @@ class ClosedCycleModel:
         unknown = sorted(set(self.fixed) - set(_COMMON + _BURN[burn]))
         if unknown:
             raise ParameterError(f"unknown fixed closed-cycle parameters {unknown}")
-        self._jit_opts: dict = {}
         self.points = tuple(int(n) for n in points)
         self.rtol, self.atol = float(rtol), float(atol)
         self.jit = bool(jit) and compiler_available()
@@ -219,12 +218,14 @@ class ClosedCycleModel:
         return np.array([float(values[n]) for n in self.parameter_names])
 
     # -- model equations ------
-    def _unpack(self, P: ca.SX | ca.MX) -> dict[str, ca.SX]:
+    def parameters_by_name(self, P: ca.SX | ca.MX) -> dict[str, ca.SX]:
+        """The entries of the parameter vector ``P`` by name (the argument ``q`` of the
+        model equations); the :attr:`fixed` parameters are their constants instead."""
         return {n: self.fixed.get(n, P[i]) for i, n in enumerate(self.parameter_names)}
 
     def angles(self, P: ca.SX | ca.MX) -> tuple:
         """Switch angles ``(θ_c0, θ_c1)`` [rad] of the parameters ``P``."""
-        return self.switch_angles(self._unpack(P))
+        return self.switch_angles(self.parameters_by_name(P))
 
     def switch_angles(self, q: dict) -> tuple:
         """Switch angles ``(θ_c0, θ_c1)`` [rad] of the parameters by name ``q``."""
@@ -256,7 +257,7 @@ class ClosedCycleModel:
             c["V"], p, T, c["sp"], q["hohenberg_c"], q["hohenberg_offset"]
         )
 
-    def _energy_index(self, k: int) -> int:
+    def energy_index(self, k: int) -> int:
         """Index of the work state ``W`` in phase ``k`` (``Q`` follows it)."""
         return (1, 3, 2 if self.burned_gas == "equilibrium" else 1)[k]
 
@@ -266,7 +267,7 @@ class ClosedCycleModel:
         burned mass fractions); ``p[, T], W, Q`` (expansion; T with equilibrium gas)."""
         if k == 1:
             return 5 if self.burn == "wiebe" else 7
-        return self._energy_index(k) + 2
+        return self.energy_index(k) + 2
 
     def _burned_temperature(self, c: dict, p: ca.SX, m: ca.SX, x: ca.SX) -> ca.SX:
         """Temperature of the single burned zone (expansion)."""
@@ -366,9 +367,6 @@ class ClosedCycleModel:
         """Phase ``k`` (0 compression, 1 combustion, 2 expansion) at crank angle ``θ``:
         ``{"rates": dx/dθ of the scaled states, "signals": {...}, "c": {V, dV, gas, ...}}``
         for parameters by name ``q`` (the names of :attr:`parameter_names`)."""
-        return self._phase(k, q, theta, x)
-
-    def _phase(self, k: int, q: dict, theta: ca.SX, x: ca.SX) -> dict:
         if k == 1:
             return self._combustion(q, theta, x)
         return self._single_zone(q, theta, x, burned=k == 2)
@@ -376,13 +374,13 @@ class ClosedCycleModel:
     # -- chain ------
     def _phase_daes(self) -> list[dict[str, ca.SX]]:
         P = ca.SX.sym("P", len(self.parameter_names))
-        q = self._unpack(P)
+        q = self.parameters_by_name(P)
         daes = []
         for k in range(3):
             x = ca.SX.sym(f"x{k}", self.state_size(k))
             tau, ta, tb = ca.SX.sym("tau"), ca.SX.sym("ta"), ca.SX.sym("tb")
             theta = ta + tau * (tb - ta)
-            ode = (tb - ta) * self._phase(k, q, theta, x)["rates"]
+            ode = (tb - ta) * self.phase_rates(k, q, theta, x)["rates"]
             daes.append({"x": x, "t": tau, "p": ca.vertcat(P, ta, tb), "ode": ode})
         return daes
 
@@ -428,12 +426,12 @@ class ClosedCycleModel:
                 h, hT, _, v, vT, _ = burned_gas.properties(T_mix, p)
                 T_mix = T_mix - (h - p * v - u_target) / (hT - p * vT)
             x3 = [p * m * burned_gas.properties(T_mix, p)[3] / V / _P_S, T_mix / _T_S]
-        k = self._energy_index(1)
+        k = self.energy_index(1)
         return ca.vertcat(*x3, xc[k], xc[k + 1])
 
     def _transitions(self) -> tuple[ca.Function, ca.Function, ca.Function]:
         P = ca.SX.sym("P", len(self.parameter_names))
-        q = self._unpack(P)
+        q = self.parameters_by_name(P)
         th = ca.SX.sym("theta")
         gas, m = thermo.GasMixture(q["phi"], q["x_dil"], q["lhv"]), q["m"]
         V0 = geometry.volume(_IVC, q["bore"], q["stroke"], q["rod"], q["compression_ratio"])
@@ -451,13 +449,13 @@ class ClosedCycleModel:
     def _summary_function(self) -> ca.Function:
         """Energy numbers from the parameters and the state at EVO."""
         P = ca.SX.sym("P", len(self.parameter_names))
-        q = self._unpack(P)
+        q = self.parameters_by_name(P)
         x_end = ca.SX.sym("x", self.state_size(2))
         c = self._common(q, _EVO)
         gas, m = c["gas"], q["m"]
         p_evo = x_end[0] * _P_S
         T_evo = self._burned_temperature(c, p_evo, m, x_end)
-        k = self._energy_index(2)
+        k = self.energy_index(2)
         W, Q = x_end[k] * _E_S, x_end[k + 1] * _E_S
         U0 = m * gas.u_u(q["T_ivc"])
         U1 = m * _u_burned(c["burned"], T_evo, p_evo)
@@ -494,7 +492,9 @@ class ClosedCycleModel:
         "m_fuel",
     )
 
-    def _options(self) -> dict:
+    def integrator_options(self) -> dict:
+        """CVODES options of the phase integrators (a subclass may change them; they are
+        part of the compiled-code cache key)."""
         return {"abstol": self.atol, "reltol": self.rtol, "max_num_steps": 200_000}
 
     def _grids(self) -> list[np.ndarray]:
@@ -502,8 +502,7 @@ class ClosedCycleModel:
 
     def _build_chain(self, jit_opts: dict) -> ca.Function:
         daes = self._phase_daes()
-        self._jit_opts = dict(jit_opts)
-        opts = {**self._options(), **jit_opts}
+        opts = {**self.integrator_options(), **jit_opts}
         ints = [
             rk4_phase(f"cc_{PHASES[k]}", daes[k], len(grid), jit_opts)
             if k != 1 and self.single_zone == "rk4"
@@ -528,7 +527,7 @@ class ClosedCycleModel:
         names = ["x_compression", "x_combustion", "x_expansion", "angles", "summary"]
         results = [*outs, ca.vertcat(th0, th1), summary]
         if self.emissions:
-            results += burned_kinetics.kinetics_chain(self, P, outs, bounds)
+            results += burned_kinetics.kinetics_chain(self, P, outs, bounds, jit_opts)
             names += ["n_combustion", "n_expansion"]
         return ca.Function("closed_cycle", [P], results, ["P"], names)
 
@@ -541,7 +540,7 @@ class ClosedCycleModel:
             h.update(fn.serialize().encode())
         h.update(repr((self.points, self.emissions, self.kinetics_stride)).encode())
         h.update(repr((self.kinetics_method, self.kinetics_substeps, self.single_zone)).encode())
-        h.update(repr(sorted(self._options().items())).encode())
+        h.update(repr(sorted(self.integrator_options().items())).encode())
         h.update(repr(jit_options("", "")["jit_options"]["flags"]).encode())
         if self.emissions:
             h.update(burned_kinetics.fingerprint().encode())

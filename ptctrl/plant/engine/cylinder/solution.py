@@ -79,14 +79,14 @@ OBSERVED = (
 def observer_functions(model: ClosedCycleModel) -> list[ca.Function]:
     """Per phase ``obs(x, θ, P) -> signals`` (SX) of ``model``, in :data:`OBSERVED` order."""
     P = ca.SX.sym("P", len(model.parameter_names))
-    q = model._unpack(P)
+    q = model.parameters_by_name(P)
     th = ca.SX.sym("theta")
     fns = []
     for k in range(3):
         x = ca.SX.sym("x", model.state_size(k))
         out = model.phase_rates(k, q, th, x)
         s, c = out["signals"], out["c"]
-        e = model._energy_index(k)
+        e = model.energy_index(k)
         vals = {**s, "V": c["V"], "dV": c["dV"], "W": x[e] * _E_S, "Q": x[e + 1] * _E_S}
         vals["Q_chem"] = c["gas"].q_c * s["m_b"]
         vals["torque"] = (s["p"] - q["p_crankcase"]) * c["dV"]
