@@ -296,6 +296,9 @@ class DampingAnalysis:
         Paragraphs for the report (e.g. why trimmed points differ from published ones).
     interpretation
         Paragraphs on what the gain diagrams mean for this plant.
+    channel_notes
+        Sentences on how the transfer functions are named (the converter's follow thesis
+        Table 3.2), printed before the normalised form.
     sweep_notes
         Paragraphs on the sine sweeps (which input, what happened).
     """
@@ -308,6 +311,7 @@ class DampingAnalysis:
     notes: tuple[str, ...] = ()
     interpretation: tuple[str, ...] = ()
     sweep_notes: tuple[str, ...] = ()
+    channel_notes: tuple[str, ...] = ()
 
     def to_json_dict(self) -> dict[str, Any]:
         """``{"normalisation_inertia": J0, "modes": {label: ModeAnalysis.to_json_dict()}}``."""
@@ -346,6 +350,7 @@ def damping_analysis(
     notes: Sequence[str] = (),
     interpretation: Sequence[str] = (),
     sweep_notes: Sequence[str] = (),
+    channel_notes: Sequence[str] = (),
     options: SolverOptions | None = None,
 ) -> DampingAnalysis:
     """Linearize, decompose and (optionally) validate every case.
@@ -366,7 +371,7 @@ def damping_analysis(
         Sine-sweep frequencies [Hz].
     normalisation_label
         Text saying where ``J0`` came from.
-    title, notes, interpretation, sweep_notes
+    title, notes, interpretation, sweep_notes, channel_notes
         Texts for the report (see :class:`DampingAnalysis`).
     options
         Integrator settings of the validation runs.
@@ -391,6 +396,7 @@ def damping_analysis(
         notes=tuple(notes),
         interpretation=tuple(interpretation),
         sweep_notes=tuple(sweep_notes),
+        channel_notes=tuple(channel_notes),
     )
 
 

@@ -2,10 +2,10 @@
 
 :func:`write_damping_report` writes ``index.html`` (self-contained: figures are embedded
 PNG data URIs, via :class:`~ptctrl.reports.html.HtmlPage`) and ``damping.json`` for any
-:class:`~ptctrl.analysis.converter_damping.DampingAnalysis` — the converter's three
+:class:`~ptctrl.analysis.damping.DampingAnalysis` — the converter's three
 regimes from :func:`~ptctrl.analysis.converter_damping.converter_damping` or the user's
 own plants and operating points from
-:func:`~ptctrl.analysis.converter_damping.damping_analysis`.
+:func:`~ptctrl.analysis.damping.damping_analysis`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ptctrl.analysis.converter_damping import DampingAnalysis, ModeAnalysis
+from ptctrl.analysis.damping import DampingAnalysis, ModeAnalysis
 from ptctrl.plant.plant import Plant
 from ptctrl.reports.html import HtmlPage
 
@@ -243,7 +243,7 @@ def write_damping_report(
     ----------
     analysis
         From :func:`~ptctrl.analysis.converter_damping.converter_damping` or
-        :func:`~ptctrl.analysis.converter_damping.damping_analysis`.
+        :func:`~ptctrl.analysis.damping.damping_analysis`.
     out_dir
         Output folder (created).
     sweep_floor_db
@@ -335,10 +335,12 @@ def write_damping_report(
     # transfer functions
     page.heading("Transfer functions")
     page.paragraph(
-        "Names follow the thesis: G_ab is the response on side b to a torque on side a "
-        '("from the pump to turbine side (G_pt), and vice versa (G_tp)"), so Gpt = w_t/τ_p '
-        "and Gtp = w_p/τ_t. Normalised form G/G₀ = k Π(s − z)/Π(s − p); k is the "
-        "high-frequency coefficient."
+        " ".join(
+            (
+                *analysis.channel_notes,
+                "Normalised form G/G₀ = k Π(s − z)/Π(s − p); k is the high-frequency coefficient.",
+            )
+        )
     )
     summaries = {m.label: {r["name"]: r for r in channel_summary(analysis, m)} for m in modes}
     rows = []

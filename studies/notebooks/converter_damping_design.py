@@ -63,8 +63,9 @@ omega = np.logspace(np.log10(OMEGA_RANGE[0]), np.log10(OMEGA_RANGE[1]), 200 if Q
 # multiplication point with the shaft torques held, the coupling and reverse points
 # with the shaft speeds held), linearizes the hybrid converter between two torque
 # sources in each — stator locked in multiplication, free in the other two — and forms
-# `Gpp, Gpt, Gtp, Gtt` (first index: where the disturbance torque enters; second: the
-# speed that responds).
+# `Gpp, Gtp, Gpt, Gtt` as thesis Table 3.2 defines them (first index: the speed that
+# responds; second: where the disturbance torque enters, so `Gtp = w_t/τ_p`; the thesis
+# prose words the cross channels the other way round).
 
 # %%
 nominal = converter_damping(omega=omega, quick=QUICK, validate=True)
@@ -116,7 +117,7 @@ plt.show()
 
 # %% [markdown]
 # Below 0 dB the converter damps a disturbance better than a rigid driveline of the
-# same total inertia. The cross channels `Gpt` and `Gtp` fall off with frequency — the
+# same total inertia. The cross channels `Gtp` and `Gpt` fall off with frequency — the
 # fluid coupling is a low-pass filter between pump and turbine — while the direct
 # channels tend to `J₀/I_p` and `J₀/I_t` at high frequency: the shaft that is hit has
 # only its own inertia.
@@ -203,10 +204,10 @@ fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), sharey=True)
 colors = plt.cm.viridis(np.linspace(0, 1, len(runs)))
 for ax, label in zip(axes, CONVERTER_MODES, strict=True):
     for color, (angle, r) in zip(colors, runs.items(), strict=True):
-        response = r.modes[label].channels["Gpt"].response
+        response = r.modes[label].channels["Gtp"].response
         ax.semilogx(response.omega, response.magnitude_db, color=color, label=f"{angle:g}°")
     ax.axhline(0.0, color="k", lw=0.8, ls=":")
-    ax.set_title(f"{label}: Gpt (pump torque → turbine speed)")
+    ax.set_title(f"{label}: Gtp (pump torque → turbine speed)")
     ax.set_xlabel("ω [rad/s]")
     ax.grid(True, which="both", alpha=0.3)
 axes[0].set_ylabel("|G/G₀| [dB]")
@@ -229,9 +230,9 @@ for label in CONVERTER_MODES:
     f_hi = [
         m.natural_frequency for m in runs[hi].modes[label].modes() if m.natural_frequency > 1e-6
     ]
-    peak_lo = runs[lo].modes[label].channels["Gpt"].response.magnitude_db.max()
-    peak_hi = runs[hi].modes[label].channels["Gpt"].response.magnitude_db.max()
+    peak_lo = runs[lo].modes[label].channels["Gtp"].response.magnitude_db.max()
+    peak_hi = runs[hi].modes[label].channels["Gtp"].response.magnitude_db.max()
     print(
         f"{label:15s} modes {np.round(f_lo, 1)} → {np.round(f_hi, 1)} rad/s; "
-        f"peak |Gpt/G₀| {peak_lo:+.2f} → {peak_hi:+.2f} dB  ({lo:g}° → {hi:g}°)"
+        f"peak |Gtp/G₀| {peak_lo:+.2f} → {peak_hi:+.2f} dB  ({lo:g}° → {hi:g}°)"
     )

@@ -11,14 +11,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from ptctrl.analysis.converter_damping import (
-    CONVERTER_MODES,
-    QUICK_SWEEP_FREQUENCIES_HZ,
-    DampingCase,
-    converter_damping,
-    damping_analysis,
-)
+from ptctrl.analysis.converter_damping import CONVERTER_MODES, converter_damping
 from ptctrl.analysis.converter_validation import full_state, step_check, step_horizon
+from ptctrl.analysis.damping import QUICK_SWEEP_FREQUENCIES_HZ, DampingCase, damping_analysis
 from ptctrl.cli.main import main
 from ptctrl.linearize import find_operating_point
 from ptctrl.linearize.operating_point import TrimProblem
@@ -190,10 +185,14 @@ def test_high_frequency_gains_are_the_inverse_mass_matrix(analysis, label):
     assert resp["Gtp"][-1] < -20
 
 
-def test_channel_names_follow_the_thesis_wording(analysis):
-    ch = analysis.modes["coupling"].channels
-    assert (ch["Gpt"].output, ch["Gpt"].input) == ("converter.w_t", "pump_torque.tau")
-    assert (ch["Gtp"].output, ch["Gtp"].input) == ("converter.w_p", "turbine_torque.tau")
+def test_channel_names_follow_the_definitions_of_table_3_2(analysis):
+    # Table 3.2: G_pt = Δw_p/Δτ_t (the channel with right-half-plane zeros), G_tp = Δw_t/Δτ_p
+    for label in ("multiplication", "coupling"):
+        ch = analysis.modes[label].channels
+        assert (ch["Gpt"].output, ch["Gpt"].input) == ("converter.w_p", "turbine_torque.tau")
+        assert (ch["Gtp"].output, ch["Gtp"].input) == ("converter.w_t", "pump_torque.tau")
+        assert np.any(np.real(ch["Gpt"].normalised.zeros) > 0)
+        assert np.all(np.real(ch["Gtp"].normalised.zeros) <= 0)
 
 
 def test_J0_choice_shifts_every_gain_by_the_inertia_ratio():
@@ -468,6 +467,10 @@ def test_html_is_self_contained(report):
     assert "stylesheet" not in html
     for text in ("Table 3.2", "207", "Gpt", "Gtp", "converter-less", "I_p + I_s + I_t"):
         assert text in html
+    # the names follow the table's definitions; the report says the prose has them reversed
+    assert "Gpt = w_p/τ_t" in html
+    assert "Gtp = w_t/τ_p" in html
+    assert "prose words them the other way round" in html
 
 
 def test_html_renders_in_headless_chromium(report, tmp_path):
