@@ -12,9 +12,11 @@ import math
 __all__ = [
     "UNIT_FACTORS",
     "convert_to_si",
+    "deg_to_rad",
     "kmh_to_m_s",
     "m_s_to_kmh",
     "rad_s_to_rpm",
+    "rad_to_deg",
     "rpm_to_rad_s",
 ]
 
@@ -92,3 +94,13 @@ def m_s_to_kmh(speed_m_s: float) -> float:
 def kmh_to_m_s(speed_kmh: float) -> float:
     """Convert a speed from km/h to m/s."""
     return speed_kmh / 3.6
+
+
+def deg_to_rad(angle_deg: float) -> float:
+    """Convert an angle from degrees to radians (as :func:`math.radians`, for arrays too)."""
+    return angle_deg * (math.pi / 180.0)
+
+
+def rad_to_deg(angle_rad: float) -> float:
+    """Convert an angle from radians to degrees (as :func:`math.degrees`, for arrays too)."""
+    return angle_rad * (180.0 / math.pi)
