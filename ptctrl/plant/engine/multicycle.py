@@ -71,21 +71,112 @@ from ptctrl.plant.component import (
     Variable,
 )
 from ptctrl.plant.engine import gas
-from ptctrl.plant.engine.cylinder import crank, geometry, strokes, thermo
+from ptctrl.plant.engine.cylinder import crank, geometry, thermo
 from ptctrl.plant.engine.cylinder.closed_cycle import SCALES, ClosedCycleModel
 
-__all__ = ["CYLINDERS", "PHASE_MODES", "MultiCycleEngine"]
+__all__ = [
+    "CYLINDERS",
+    "PEAK_BAND",
+    "PHASE_MODES",
+    "START",
+    "MultiCycleEngine",
+    "cylinder_starts",
+    "track_peak",
+    "valve_step",
+]
 
 _RPM = math.pi / 30.0
 _DEG = math.pi / 180.0
 _C1, _C2 = gas.eta_n_coefficients_si()[1:]
 _P_S, _T_S, _ = SCALES
-CYLINDERS = strokes.CYLINDERS
 #: Values of each cylinder's mode variable ``cylN``, in cycle order.
 PHASE_MODES = ("induction", "combustion", "expansion")
 _CYL_STATES: tuple[str, ...] = ("p", "T_u", "T_b", "m_gas", "spark", "phi", "x_dil", "w_cycle")
 _CYL_STATES += ("T_ivc", "theta0", "T_exh", "p_peak")
 _CYL_UNITS = ("Pa", "K", "K", "kg", "rad", "1", "1", "rad/s", "K", "rad", "K", "Pa")
+
+
+# -- stroke bookkeeping: valve events inside a mode, the peak-pressure tracker and the
+# cylinders' start states (the parts of the engine that are not thermodynamics)
+#: Cylinder numbers (firing order 1-2-4-3).
+CYLINDERS = (1, 2, 3, 4)
+#: Pressure band [Pa] over which the peak-pressure tracker lets go (:func:`track_peak`).
+PEAK_BAND = 100.0
+#: Mode and cycle angle ψ of each cylinder at θ = 0 (cylinder 4 at firing TDC, its
+#: first stroke motored).
+START = {
+    1: ("induction", -2 * math.pi),
+    2: ("expansion", math.pi),
+    3: ("induction", -math.pi),
+    4: ("expansion", 0.0),
+}
+
+
+def valve_step(angle: ca.SX, width: ca.SX | float) -> ca.SX:
+    """Smooth 0 → 1 step of a valve event at ``angle = 0`` [rad] over ``width`` [rad].
+
+    IVC and EVO sit at BDC inside a mode (they are not events). A jump of the pressure
+    the crank sees (manifold → cylinder at IVC, cylinder → exhaust at EVO) inside a mode
+    stalls CVODES's step control, so the valves switch over a fraction of a degree
+    instead. At BDC dV/dθ = 0, so the blend changes the charge drawn from the manifold
+    (or pushed into the exhaust) only to second order in its width: by about 2e-5 of the
+    cycle's charge at the default 0.25°.
+    """
+    return 0.5 * (1.0 + ca.tanh(angle / width))
+
+
+def track_peak(rates: dict, s: dict) -> None:
+    """Track the cycle's peak pressure (for the Chen–Flynn friction) in ``rates``.
+
+    ``ṗ_peak = max(ṗ, 0)·clip(1 + (p − p_peak)/Δ, 0, 1)`` with Δ = :data:`PEAK_BAND`: it
+    follows a rising pressure and holds otherwise, like a switch on ``p ≥ p_peak``, but
+    is continuous in the state. The switch made the right-hand side jump where p_peak
+    meets p, so CVODES's Newton iteration on the burning cylinder failed (a drive-cycle
+    run stalled there); the peak is now within Δ of the true one (1e-4 of a typical peak,
+    far below what the friction law resolves).
+    """
+    follow = ca.fmin(ca.fmax(1.0 + (s["p"] - s["p_peak"]) / PEAK_BAND, 0.0), 1.0)
+    rates["p_peak"] = ca.fmax(rates["p"], 0) * follow
+
+
+def cylinder_starts(
+    w: float, p_m: float, T_m: float, spark: float, phi: float
+) -> dict[int, dict[str, float]]:
+    """Start values of every cylinder at θ = 0 with the default geometry (module doc)."""
+    B, S, L, CR = 0.085, 0.1, 0.17, 10.0
+    V_d = float(geometry.displaced_volume(B, S))
+    eta_v = float(gas.volumetric_efficiency(w, p_m, 1.05e5, CR))
+    m_gas = eta_v * V_d * p_m / (gas.R_AIR * T_m)
+    T_ivc = T_m + 35.0
+    mix = thermo.GasMixture(phi)
+    m = m_gas * (1 + phi / thermo.AFR_STOICH)
+    out = {}
+    for i in CYLINDERS:
+        mode, psi = START[i]
+        theta0 = -psi - 2 * math.pi
+        V = float(geometry.volume(psi, B, S, L, CR))
+        start = {
+            "m_gas": m_gas,
+            "spark": spark,
+            "phi": phi,
+            "w_cycle": w,
+            "T_ivc": T_ivc,
+            "theta0": theta0,
+            "T_exh": 1000.0,
+            "p_peak": 40e5,
+            "T_u": T_ivc,
+            "T_b": 1500.0,
+            "p": p_m,
+        }
+        if mode == "induction":  # the state p = m R_u T_IVC / V of the intake stroke
+            start["p"] = m * float(mix.R_u) * T_ivc / V
+        elif psi == 0.0:  # cylinder 4: a motored first stroke from firing TDC
+            T_c = T_ivc * CR**0.33
+            start |= {"p": m * float(mix.R_b) * T_c / V, "T_b": T_c}
+        else:  # cylinder 2: at EVO of a previous cycle
+            start |= {"p": m * float(mix.R_b) * 1500.0 / V, "T_b": 1500.0}
+        out[i] = start
+    return out
 
 
 def _p(unit: str, default: float, doc: str, **bounds: float | bool) -> Parameter:
@@ -211,7 +302,7 @@ class MultiCycleEngine(Component):
         self.model = ClosedCycleModel("wiebe", burned_gas=burned_gas)  # equations only
         self.emissions, self.idle_control = bool(emissions), bool(idle_control)
         for i in CYLINDERS:
-            self.add_mode(Mode(f"cyl{i}", PHASE_MODES, strokes.START[i][0]))
+            self.add_mode(Mode(f"cyl{i}", PHASE_MODES, START[i][0]))
         self.flange = self.add_flange("flange")
         for name_, unit in (("throttle", "1"), ("spark_advance", "rad"), ("phi", "1")):
             setattr(self, name_, self.add_input(name_, unit))
@@ -236,7 +327,7 @@ class MultiCycleEngine(Component):
         self.p_exh = self.add_state("p_exh", "Pa", start=p_exh_start, doc="exhaust pressure")
         if idle_control:
             self.idle_integral = self.add_state("idle_integral", "s", doc="idle PI integral")
-        starts = strokes.cylinder_starts(w_start, p_m_start, T_m_start, spark_start, phi_start)
+        starts = cylinder_starts(w_start, p_m_start, T_m_start, spark_start, phi_start)
         units = dict(zip(_CYL_STATES, _CYL_UNITS, strict=True))
         self.cyl: dict[int, dict[str, Variable]] = {}
         for i in CYLINDERS:
@@ -317,7 +408,7 @@ class MultiCycleEngine(Component):
             # the state p follows m R_u T_IVC/V so that it starts the compression at IVC
             comp = self._rates(0, s, q, psi, w)
             # 1 before IVC (BDC), 0 after
-            intake = 1.0 - strokes.valve_step(psi + math.pi, self.valve_event_width)
+            intake = 1.0 - valve_step(psi + math.pi, self.valve_event_width)
             R_u = mixture.R_u
             shadow = -q["m"] * R_u * s["T_ivc"] * dV * w / V**2
             rates["p"] = intake * shadow + (1.0 - intake) * comp["p"]
@@ -327,7 +418,7 @@ class MultiCycleEngine(Component):
             eq.guard(theta_c0 - psi, var, "combustion")
         elif mode == "combustion":
             rates |= self._rates(1, s, q, psi, w)
-            strokes.track_peak(rates, s)
+            track_peak(rates, s)
             x2 = self.model.start_of_combustion(q, psi, ca.vertcat(s["p"] / _P_S, 0, 0))
             for key, k in (("p", 0), ("T_u", 1), ("T_b", 2), ("p_peak", 0)):
                 eq.reset(var, st[key], x2[k] * (_T_S if key[0] == "T" else _P_S))
@@ -340,9 +431,9 @@ class MultiCycleEngine(Component):
             # at EVO: exhaust pressure, the charge pushed out ∝ displacement at the blowdown
             # temperature of 4.22 (corrected exponent)
             exp_rates = self._rates(2, s, q, psi, w)
-            strokes.track_peak(exp_rates, s)
+            track_peak(exp_rates, s)
             # 0 before EVO (BDC), 1 after
-            open_ = strokes.valve_step(psi - math.pi, self.valve_event_width)
+            open_ = valve_step(psi - math.pi, self.valve_event_width)
             for key, value in exp_rates.items():
                 rates[key] = (1.0 - open_) * value
             share = -open_ * dV * w / V_d
