@@ -19,9 +19,6 @@ examples:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from ptctrl.evaluation.registry import CONTROLLERS, PLANTS
-    from ptctrl.mpc.solvers import SOLVERS
-
     parser = subparsers.add_parser(
         "closed-loop",
         help="run a controller (baseline, throttle MPC, ...) on a plant over a drive cycle",
@@ -30,6 +27,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    # the choices come from the registry (the controllers, the MPC): add the arguments
+    # only when this command is used, not on every start of ptctrl
+    parser.complete_on_use(_add_arguments)
+
+
+def _add_arguments(parser: argparse.ArgumentParser) -> None:
+    from ptctrl.evaluation.registry import CONTROLLERS, PLANTS
+    from ptctrl.mpc.solvers import SOLVERS
+
     parser.add_argument(
         "--cycle", required=True, help="udds, hwfet, wltc, nedc or a CSV file (time_s,speed_kmh)"
     )

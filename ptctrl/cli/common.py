@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from ptctrl.plant.parameters import ParameterSet, load_parameters, parse_set_option
+if TYPE_CHECKING:
+    from ptctrl.plant.parameters import ParameterSet
 
 __all__ = ["add_parameter_options", "parameter_overrides"]
 
@@ -24,6 +26,9 @@ def add_parameter_options(parser: argparse.ArgumentParser) -> None:
 
 def parameter_overrides(args: argparse.Namespace) -> ParameterSet:
     """The parameter set given by ``--params`` and ``--set`` (empty if neither)."""
+    # imported here: the plant (CasADi) loads only for a command that runs with parameters
+    from ptctrl.plant.parameters import ParameterSet, load_parameters, parse_set_option
+
     base = load_parameters(args.params) if getattr(args, "params", None) else ParameterSet()
     sets = [parse_set_option(text) for text in getattr(args, "overrides", [])]
     return base.with_overrides(dict(sets), source="--set") if sets else base

@@ -6,8 +6,6 @@ import argparse
 import json
 from pathlib import Path
 
-from ptctrl.demo import run_demo
-
 __all__ = ["register"]
 
 EXAMPLE = """\
@@ -32,6 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ptctrl.demo import run_demo
+
     summary = run_demo(args.out, quick=args.quick, progress=None if args.json else print)
     if args.json:
         print(json.dumps(summary, indent=2))

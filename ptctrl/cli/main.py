@@ -4,6 +4,14 @@ To add a command, write a module ``ptctrl/cli/<command>.py`` with a function
 ``register(subparsers)`` that calls ``subparsers.add_parser(...)`` and sets
 ``func=<function (args) -> int>`` with ``set_defaults``, then add the module to
 :data:`COMMANDS`.
+
+Every command module is imported (and registered) on every start, so it imports only
+the standard library and light ``ptctrl.cli`` modules at its top; a command imports its
+machinery (CasADi, the plant, the analyses, ...) in the function that runs it, and a
+parser whose arguments need such imports defers them with
+:meth:`~ptctrl.cli.parser.CommandParser.complete_on_use`. ``ptctrl --help``,
+``--version`` and ``params validate`` thus start without the stack
+(``tests/unit/cli/test_startup.py``).
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ from collections.abc import Sequence
 
 import ptctrl
 from ptctrl.cli import closed_loop, demo, engine, export, params, report, simulate, study, sweep, tc
+from ptctrl.cli.parser import CommandParser
 from ptctrl.errors import PtctrlError
 
 __all__ = ["COMMANDS", "build_parser", "main"]
@@ -35,7 +44,7 @@ run 'ptctrl <command> --help' for a command's options and an example.
 
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every command of :data:`COMMANDS` registered."""
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="ptctrl",
         description="Symbolic acausal powertrain plants, linearization and MPC.",
         epilog=EPILOG,

@@ -4,13 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING
 
-from ptctrl.plant.parameters import (
-    ParameterSet,
-    load_parameters,
-    parse_set_option,
-    validate_parameter_file,
-)
+if TYPE_CHECKING:
+    from ptctrl.plant.parameters import ParameterSet
 
 __all__ = ["register"]
 
@@ -79,6 +76,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _load(args: argparse.Namespace, *, validate: bool = False) -> ParameterSet:
+    # imported here, not at the top: every command module is imported on every start
+    from ptctrl.plant.parameters import load_parameters, parse_set_option, validate_parameter_file
+
     values = (validate_parameter_file if validate else load_parameters)(args.file)
     if args.overrides:
         values = values.with_overrides(

@@ -7,7 +7,6 @@ import json
 from pathlib import Path
 
 from ptctrl.cli.common import add_parameter_options, parameter_overrides
-from ptctrl.study import all_studies, run_study
 
 __all__ = ["register"]
 
@@ -51,6 +50,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _list(args: argparse.Namespace) -> int:
+    from ptctrl.study import all_studies
+
     studies = all_studies()
     if args.json:
         print(
@@ -67,6 +68,8 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ptctrl.study import run_study
+
     params = parameter_overrides(args)
     output = run_study(
         args.name,

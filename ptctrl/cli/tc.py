@@ -6,12 +6,12 @@ import argparse
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ptctrl.analysis.converter_characteristic import (
-    ConverterCharacteristic,
-    converter_characteristic,
-)
 from ptctrl.cli.common import add_parameter_options, parameter_overrides
+
+if TYPE_CHECKING:
+    from ptctrl.analysis.converter_characteristic import ConverterCharacteristic
 
 __all__ = ["format_table", "register"]
 
@@ -103,6 +103,8 @@ def format_table(ch: ConverterCharacteristic) -> str:
 
 def run_characteristic(args: argparse.Namespace) -> int:
     """Compute and print the characteristic; errors propagate to ``main`` (exit 1)."""
+    from ptctrl.analysis.converter_characteristic import converter_characteristic
+
     params = parameter_overrides(args)
     ch = converter_characteristic(params, w_p=args.w_p)
     data = ch.to_json_dict()

@@ -140,12 +140,13 @@ def test_bad_set_option_exit_1(capsys, option, expected):
 
 
 def test_os_error_from_a_command_is_one_line(capsys, monkeypatch):
-    import ptctrl.cli.params as params_cli
+    import ptctrl.plant.parameters
 
     def denied(path):
         raise PermissionError(13, "Permission denied", path)
 
-    monkeypatch.setattr(params_cli, "validate_parameter_file", denied)
+    # the command imports validate_parameter_file when it runs (lazily, for start-up)
+    monkeypatch.setattr(ptctrl.plant.parameters, "validate_parameter_file", denied)
     code, _, err = run(capsys, "params", "validate", "locked.toml")
     assert code == 1
     assert err == "ptctrl: error: locked.toml: Permission denied\n"
