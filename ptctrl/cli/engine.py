@@ -1,27 +1,33 @@
-"""``ptctrl engine``: the crank-angle engine model (``ptctrl engine cycle``).
-
-Further engine subcommands plug in here: :func:`register` creates the ``engine`` command
-and its subcommand parser, adds ``cycle``, and then, for each module of
-:data:`EXTENSION_MODULES` that can be imported, calls its ``register(verbs)`` or
-``register_equilibrium(verbs)`` with that parser: this is how
-``ptctrl.plant.engine.emissions.cli`` adds ``ptctrl engine equilibrium``.
-"""
+"""``ptctrl engine``: the crank-angle engine model (``ptctrl engine cycle``) and the
+burned-gas equilibrium (``ptctrl engine equilibrium``)."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import ptctrl.plant.engine.multicycle  # noqa: F401  (so parameter files can name MultiCycleEngine)
-from ptctrl.analysis.engine_cycle import EngineCycleResult, engine_cycle
+from ptctrl.errors import ParameterError
 
-__all__ = ["EXTENSION_MODULES", "format_cycle", "register", "run_cycle"]
+if TYPE_CHECKING:
+    from ptctrl.analysis.engine_cycle import EngineCycleResult
 
-#: Modules whose ``register(verbs)`` (or ``register_equilibrium(verbs)``) adds further
-#: ``ptctrl engine`` subcommands.
-EXTENSION_MODULES = ("ptctrl.plant.engine.emissions.cli",)
+__all__ = [
+    "format_composition",
+    "format_cycle",
+    "register",
+    "run_cycle",
+    "run_equilibrium",
+]
+
+EXAMPLE = """\
+examples:
+  ptctrl engine cycle --rpm 3000 --spark-deg-btdc 30 --trapped-mass-g 0.5
+  ptctrl engine equilibrium --T-K 2600 --p-bar 50 --phi 1.0
+
+run 'ptctrl engine SUBCOMMAND --help' for a subcommand's options and more examples.
+"""
 
 CYCLE_EXAMPLE = """\
 examples:
@@ -42,22 +48,17 @@ p(theta), temperatures, mass fraction burned, heat release, torque, species).
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``engine`` command with ``cycle`` and any extension subcommands."""
+    """Add the ``engine`` command with its ``cycle`` and ``equilibrium`` subcommands."""
     parser = subparsers.add_parser(
         "engine",
         help="crank-angle engine model (closed cycle)",
         description="Crank-angle-resolved SI engine model.",
+        epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     verbs = parser.add_subparsers(title="subcommands", metavar="SUBCOMMAND", required=True)
     _register_cycle(verbs)
-    for name in EXTENSION_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ImportError:
-            continue
-        hook = getattr(module, "register", None) or module.register_equilibrium
-        hook(verbs)
+    _register_equilibrium(verbs)
 
 
 def _register_cycle(verbs: argparse._SubParsersAction) -> None:
@@ -132,6 +133,8 @@ def format_cycle(result: EngineCycleResult) -> str:
 
 def run_cycle(args: argparse.Namespace) -> int:
     """Run the cycle; model errors propagate to ``main`` (exit 1)."""
+    from ptctrl.analysis.engine_cycle import engine_cycle
+
     result = engine_cycle(
         rpm=args.rpm,
         spark_deg_btdc=args.spark,
@@ -155,4 +158,78 @@ def run_cycle(args: argparse.Namespace) -> int:
         print(format_cycle(result))
         if args.out is not None:
             print(f"wrote {len(files)} figures and cycle.json to {args.out}")
+    return 0
+
+
+def _set_equilibrium_epilog(parser: argparse.ArgumentParser) -> None:
+    """The epilog of ``ptctrl engine equilibrium``: examples and the accepted state ranges."""
+    from ptctrl.plant.engine.emissions.equilibrium import PHI_RANGE, T_RANGE
+
+    parser.epilog = f"""\
+examples:
+  ptctrl engine equilibrium --T-K 2600 --p-bar 50 --phi 1.0
+  ptctrl engine equilibrium --T-K 2200 --p-bar 20 --phi 0.9 --json
+
+Solves the equilibrium of the iso-octane-air products CO2, H2O, N2, O2, CO, H2, H, O,
+OH, NO, N at temperature T and pressure p (thesis eqs. 4.36-4.38 with the corrected
+pressure factors of 4.37; NASA-7 data of GRI-Mech 3.0). T in K ({T_RANGE[0]:g}-{T_RANGE[1]:g}),
+p in bar (> 0), phi = fuel/air equivalence ratio ({PHI_RANGE[0]:g}-{PHI_RANGE[1]:g}).
+--json prints the mole fractions as {{"CO2": ..., "H2O": ..., ..., "N": ...}}.
+"""
+
+
+def _register_equilibrium(verbs: argparse._SubParsersAction) -> None:
+    parser = verbs.add_parser(
+        "equilibrium",
+        help="11-species equilibrium of the burned gas at T, p, phi",
+        description="Equilibrium mole fractions of iso-octane-air combustion products.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    # the epilog quotes the accepted state ranges, and importing them loads the plant
+    # (CasADi): set it only when this subcommand is used
+    parser.complete_on_use(_set_equilibrium_epilog)
+    parser.add_argument(
+        "--T-K", dest="T_K", type=float, required=True, metavar="K", help="temperature [K]"
+    )
+    parser.add_argument(
+        "--p-bar", dest="p_bar", type=float, required=True, metavar="BAR", help="pressure [bar]"
+    )
+    parser.add_argument(
+        "--phi",
+        type=float,
+        default=1.0,
+        metavar="PHI",
+        help="fuel/air equivalence ratio [1] (default 1.0)",
+    )
+    parser.add_argument("--json", action="store_true", help="print the mole fractions as JSON")
+    parser.set_defaults(func=run_equilibrium)
+
+
+def format_composition(x: dict[str, float], T: float, p_bar: float, phi: float) -> str:
+    """The composition as a two-column text table (mole fraction and ppm)."""
+    from ptctrl.plant.engine.emissions.thermo_data import SPECIES
+
+    lines = [
+        f"equilibrium at T = {T:g} K, p = {p_bar:g} bar, phi = {phi:g}",
+        f"{'species':<8} {'X [-]':>12} {'[ppm]':>12}",
+    ]
+    lines += [f"{s:<8} {x[s]:>12.5e} {x[s] * 1e6:>12.1f}" for s in SPECIES]
+    return "\n".join(lines)
+
+
+def run_equilibrium(args: argparse.Namespace) -> int:
+    """Print the equilibrium at ``args.T_K``, ``args.p_bar``, ``args.phi``; return 0.
+
+    Raises :class:`~ptctrl.errors.ParameterError` (exit code 1 through ``ptctrl``'s
+    main) for a bad state, naming the value.
+    """
+    from ptctrl.plant.engine.emissions.equilibrium import equilibrium_dict
+
+    if not args.p_bar > 0:  # name the option in the user's unit (NaN fails too)
+        raise ParameterError(f"engine equilibrium: --p-bar {args.p_bar:g} must be > 0")
+    x = equilibrium_dict(args.T_K, args.p_bar * 1e5, args.phi)
+    if args.json:
+        print(json.dumps(x))
+    else:
+        print(format_composition(x, args.T_K, args.p_bar, args.phi))
     return 0

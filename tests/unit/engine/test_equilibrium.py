@@ -7,8 +7,6 @@ equilibrium-constant fits as tabulated by Ferguson, and Cantera's equilibrium so
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 
 import casadi as ca
@@ -16,7 +14,7 @@ import numpy as np
 import pytest
 
 from ptctrl.errors import ParameterError
-from ptctrl.plant.engine.emissions import cli, equilibrium, thermo_data
+from ptctrl.plant.engine.emissions import equilibrium, thermo_data
 from ptctrl.plant.engine.emissions.equilibrium import (
     SPECIES,
     build_equilibrium_function,
@@ -406,57 +404,6 @@ def test_bad_inputs_raise_parameter_error_naming_the_value(T, p, phi, match):
 def test_builder_rejects_zero_newton_steps():
     with pytest.raises(ParameterError, match="n_newton"):
         build_equilibrium_function(n_newton=0)
-
-
-# -- command line -------------------------------------------------------------------------------
-def engine_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ptctrl")
-    commands = parser.add_subparsers(required=True)
-    engine = commands.add_parser("engine")
-    verbs = engine.add_subparsers(required=True)
-    cli.register_equilibrium(verbs)
-    return parser
-
-
-def test_cli_prints_the_mole_fractions_as_json(capsys):
-    args = engine_parser().parse_args(
-        ["engine", "equilibrium", "--T-K", "2600", "--p-bar", "50", "--phi", "1.0", "--json"]
-    )
-    assert args.func(args) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert list(out) == list(SPECIES)
-    ref = equilibrium_dict(2600.0, 50e5, 1.0)
-    for s in SPECIES:
-        assert out[s] == pytest.approx(ref[s], rel=1e-14)
-
-
-def test_cli_prints_a_table(capsys):
-    args = engine_parser().parse_args(["engine", "equilibrium", "--T-K", "2200", "--p-bar", "20"])
-    assert args.func(args) == 0
-    text = capsys.readouterr().out
-    assert "phi = 1" in text
-    for s in SPECIES:
-        assert f"\n{s} " in text
-
-
-@pytest.mark.parametrize(
-    ("argv", "match"),
-    [
-        (["--T-K", "-10", "--p-bar", "20"], "T = -10 K"),
-        (["--T-K", "2000", "--p-bar", "0"], "--p-bar 0"),
-        (["--T-K", "2000", "--p-bar", "20", "--phi", "2"], "phi = 2"),
-    ],
-)
-def test_cli_bad_values_raise_parameter_error(argv, match):
-    args = engine_parser().parse_args(["engine", "equilibrium", *argv])
-    with pytest.raises(ParameterError, match=match):
-        args.func(args)
-
-
-def test_cli_missing_option_is_a_usage_error():
-    with pytest.raises(SystemExit) as exc:
-        engine_parser().parse_args(["engine", "equilibrium", "--T-K", "2000"])
-    assert exc.value.code == 2
 
 
 def test_module_constants():

@@ -7,7 +7,9 @@
   CasADi Function and a numpy wrapper.
 * :mod:`~ptctrl.plant.engine.emissions.kinetics` — Zeldovich NO (4.39) and CO (4.40)
   rates of the burned zone, engine-out ppm and specific emissions (4.54/4.55).
-* :mod:`~ptctrl.plant.engine.emissions.cli` — ``ptctrl engine equilibrium``.
+
+The command ``ptctrl engine equilibrium`` (in :mod:`ptctrl.cli.engine`) prints the
+equilibrium at one state.
 
 Units are SI (K, Pa, m³, mol, s) except concentrations [mol/cm³] and g/kWh.
 """
