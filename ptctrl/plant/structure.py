@@ -10,14 +10,17 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import maximum_bipartite_matching
 
 __all__ = ["block_triangular_order", "match", "overdetermined_rows", "underdetermined_cols"]
 
 
 def match(incidence: Sequence[Sequence[int]], n_cols: int) -> np.ndarray:
     """Maximum matching of rows to columns; ``result[row]`` is a column or -1."""
+    # imported here: SciPy's sparse package is ~0.2 s of every import of ptctrl.plant
+    # (e.g. `ptctrl params validate`), and only assembling a plant needs it
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import maximum_bipartite_matching
+
     n_rows = len(incidence)
     if n_rows == 0:
         return np.zeros(0, dtype=int)
