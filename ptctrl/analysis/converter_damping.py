@@ -67,7 +67,7 @@ from ptctrl.plant.converter.benches import (
     converter_between_torque_sources,
 )
 from ptctrl.plant.plant import Plant
-from ptctrl.sim.simulator import SolverOptions
+from ptctrl.sim.options import SolverOptions
 
 __all__ = [
     "CONVERTER_CHANNEL_NAMES",

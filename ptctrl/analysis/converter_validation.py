@@ -63,7 +63,7 @@ from ptctrl.linearize.linear_model import LinearModel
 from ptctrl.linearize.operating_point import OperatingPoint
 from ptctrl.plant.plant import Plant
 from ptctrl.sim import simulate
-from ptctrl.sim.simulator import Event, SolverOptions
+from ptctrl.sim.options import Event, SolverOptions
 
 __all__ = [
     "StepCheck",

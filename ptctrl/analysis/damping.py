@@ -28,7 +28,7 @@ from ptctrl.linearize.linear_model import LinearModel, Mode
 from ptctrl.linearize.linearize import linearize
 from ptctrl.linearize.operating_point import OperatingPoint
 from ptctrl.plant.plant import Plant
-from ptctrl.sim.simulator import SolverOptions
+from ptctrl.sim.options import SolverOptions
 
 #: Sine-sweep frequencies of the full report [Hz] (thesis: 0.5 to 100 Hz).
 SWEEP_FREQUENCIES_HZ: tuple[float, ...] = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)

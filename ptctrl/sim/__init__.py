@@ -2,9 +2,10 @@
 
 from ptctrl.sim.closed_loop import Action, ClosedLoopResult, Controller, simulate_closed_loop
 from ptctrl.sim.inputs import InputSignal, as_signal
+from ptctrl.sim.options import Event, SolverOptions
 from ptctrl.sim.result import SimulationResult
 from ptctrl.sim.simulate import simulate
-from ptctrl.sim.simulator import Event, Simulator, SolverOptions
+from ptctrl.sim.simulator import Simulator
 
 __all__ = [
     "Action",

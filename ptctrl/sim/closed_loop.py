@@ -18,9 +18,10 @@ import numpy as np
 from ptctrl.errors import SimulationError
 from ptctrl.plant.plant import Plant
 from ptctrl.sim.inputs import SignalLike, as_signal
+from ptctrl.sim.options import SolverOptions
 from ptctrl.sim.recorder import Recorder
 from ptctrl.sim.result import SimulationResult
-from ptctrl.sim.simulator import Simulator, SolverOptions
+from ptctrl.sim.simulator import Simulator
 
 __all__ = ["Action", "ClosedLoopResult", "Controller", "simulate_closed_loop"]
 

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ptctrl.sim.simulator import Event
+from ptctrl.sim.options import Event
 
 if TYPE_CHECKING:
     import pandas as pd

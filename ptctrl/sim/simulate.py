@@ -10,9 +10,10 @@ import numpy as np
 from ptctrl.errors import SimulationError
 from ptctrl.plant.plant import Plant
 from ptctrl.sim.inputs import SignalLike, as_signal, input_vector
+from ptctrl.sim.options import SolverOptions
 from ptctrl.sim.recorder import Recorder
 from ptctrl.sim.result import SimulationResult
-from ptctrl.sim.simulator import Simulator, SolverOptions
+from ptctrl.sim.simulator import Simulator
 
 __all__ = ["simulate"]
 

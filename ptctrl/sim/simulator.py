@@ -26,7 +26,7 @@ from ptctrl.plant.plant import Plant
 from ptctrl.sim.buffered import BufferedFunction
 from ptctrl.sim.options import Event, SolverOptions
 
-__all__ = ["Event", "Simulator", "SolverOptions"]
+__all__ = ["Simulator"]
 
 #: A predicted crossing further away than this [s] is first approached to within
 #: :data:`APPROACH_MARGIN` of it, so the crossing is then bracketed (and located by
