@@ -25,7 +25,6 @@ from ptctrl.plant.driveline import AutomaticGearbox, DiscBrake, Tire, Vehicle
 from ptctrl.plant.library import IdealGear, Inertia, SpringDamper
 from ptctrl.plant.parameters import ParameterSet, load_parameters, packaged_parameter_file
 from ptctrl.sim import SolverOptions
-from ptctrl.units import rpm_to_rad_s
 
 __all__ = [
     "DRIVELINE_PARTS",
@@ -90,8 +89,10 @@ def engine_class(variant: str = "mvem") -> type[Component]:
 def _engine(variant: str) -> Component:
     cls: Any = engine_class(variant)
     if variant == "multicycle":
-        # the powertrain starts at idle (run starts settle from here, see standstill.py)
-        return cls("engine", w_start=rpm_to_rad_s(750), p_m_start=0.35e5)
+        # the powertrain starts at the declared idle speed (run starts settle from here,
+        # see standstill.py)
+        w_idle = powertrain_value({}, "engine.w_idle", variant)
+        return cls("engine", w_start=w_idle, p_m_start=0.35e5)
     return cls("engine")
 
 
