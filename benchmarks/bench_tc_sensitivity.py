@@ -22,7 +22,7 @@ from run import Figure, best_of
 from scipy.optimize import fsolve
 
 from ptctrl.analysis import converter_sensitivity
-from ptctrl.analysis.converter_characteristic import (
+from ptctrl.powertrain.converter_steady_state import (
     PUMP_SPEED,
     TURBINE_SPEED,
     clear_trim_cache,

@@ -7,14 +7,9 @@ from ptctrl.analysis.converter_characteristic import (
     SENSITIVITY_PARAMETERS,
     UNSOLVABLE_BAND,
     ConverterCharacteristic,
-    ConverterTrimBatch,
-    ModeSolution,
     SensitivityResult,
-    SteadyStates,
-    clear_trim_cache,
     converter_characteristic,
     converter_sensitivity,
-    trim_batch,
 )
 
 __all__ = [
@@ -24,12 +19,7 @@ __all__ = [
     "SENSITIVITY_PARAMETERS",
     "UNSOLVABLE_BAND",
     "ConverterCharacteristic",
-    "ConverterTrimBatch",
-    "ModeSolution",
     "SensitivityResult",
-    "SteadyStates",
-    "clear_trim_cache",
     "converter_characteristic",
     "converter_sensitivity",
-    "trim_batch",
 ]

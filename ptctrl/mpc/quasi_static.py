@@ -15,7 +15,7 @@ drive cycle, the model walks backwards from the road to the crank:
    add ``J ω̇``.
 3. **Converter**: locked — the engine turns with the turbine; open — the steady
    characteristic of the plant's own converter
-   (:func:`ptctrl.analysis.converter_characteristic`: pump and turbine torque per pump
+   (:mod:`ptctrl.powertrain.converter_steady_state`: pump and turbine torque per pump
    speed squared, ``c_p(SR)``, ``c_t(SR)``, drive and overrun branches, bridged linearly
    through 0 at ``SR = 1`` across the band where no unique steady state exists) gives the
    pump speed that transmits the turbine torque (vectorised bisection; ``τ_t`` is monotonic
@@ -51,6 +51,7 @@ from ptctrl.errors import OperatingPointError
 from ptctrl.mpc.control_model import gear_parameters
 from ptctrl.plant.driveline import RoadLoad
 from ptctrl.powertrain.builder import default_parameters, powertrain_value
+from ptctrl.powertrain.converter_steady_state import trim_batch
 from ptctrl.units import rpm_to_rad_s
 
 __all__ = [
@@ -321,16 +322,19 @@ def converter_map(params: Mapping[str, float] | None = None, *, w_p: float = 200
     w_p
         Pump speed of the tabulation [rad/s] (the model's torques scale with ``w_p²``).
     """
-    from ptctrl.analysis import converter_characteristic
-
     conv = {k: float(v) for k, v in (params or {}).items() if k.startswith("converter.")}
     sr = np.concatenate([np.linspace(0.0, 0.97, 98), np.linspace(1.025, 3.5, 100)])
-    ch = converter_characteristic(conv, sr, w_p=w_p)
-    c_p = ch.pump_torque / w_p**2
-    c_t = -ch.turbine_torque / w_p**2
-    keep = ch.speed_ratio < 1.0
+    batch = trim_batch()
+    p = batch.parameter_vector(conv)
+    states = batch.solve(sr, np.full(sr.size, w_p), np.repeat(p[:, None], sr.size, axis=1))
+    if not np.all(states.ok):
+        bad = np.round(sr[~states.ok], 4).tolist()
+        raise OperatingPointError(f"converter map: no unique steady state at speed ratios {bad}")
+    c_p = states.values["tau_p"] / w_p**2
+    c_t = -states.values["tau_t"] / w_p**2
+    keep = states.speed_ratio < 1.0
     return ConverterMap(
-        np.r_[ch.speed_ratio[keep], 1.0, ch.speed_ratio[~keep]],
+        np.r_[states.speed_ratio[keep], 1.0, states.speed_ratio[~keep]],
         np.r_[c_p[keep], 0.0, c_p[~keep]],
         np.r_[c_t[keep], 0.0, c_t[~keep]],
     )

@@ -29,8 +29,9 @@ Definitions (SI): torque ratio ``TR = −τ_t/τ_p``; capacity factor
 ``τ_p < 0``); efficiency = output/input power, i.e. ``η = TR·SR`` in drive (``SR < 1``)
 and ``η = 1/(TR·SR)`` in overrun (``SR > 1``, the turbine drives the pump).
 
-Modules: :mod:`~ptctrl.analysis.converter_characteristic.trim` (the batched steady
-states), :mod:`~ptctrl.analysis.converter_characteristic.characteristic` (one converter's
+Modules: :mod:`~ptctrl.powertrain.converter_steady_state` (the batched steady states,
+with the converter below the analyses: the MPC's quasi-static model uses them too),
+:mod:`~ptctrl.analysis.converter_characteristic.characteristic` (one converter's
 characteristic) and :mod:`~ptctrl.analysis.converter_characteristic.sensitivity` (many
 converters' characteristics, one parameter scaled at a time).
 """
@@ -52,39 +53,17 @@ from ptctrl.analysis.converter_characteristic.sensitivity import (
     SensitivityResult,
     converter_sensitivity,
 )
-from ptctrl.analysis.converter_characteristic.trim import (
-    CONVERTER,
-    PUMP_SPEED,
-    STATOR_MODE,
-    STATOR_MODES,
-    TURBINE_SPEED,
-    ConverterTrimBatch,
-    ModeSolution,
-    SteadyStates,
-    clear_trim_cache,
-    trim_batch,
-)
 
 __all__ = [
-    "CONVERTER",
     "DEFAULT_FORWARD_SPEED_RATIOS",
     "DEFAULT_REVERSE_SPEED_RATIOS",
     "PARAMETER_LABELS",
-    "PUMP_SPEED",
     "SENSITIVITY_LEVELS",
     "SENSITIVITY_PARAMETERS",
-    "STATOR_MODE",
-    "STATOR_MODES",
     "THESIS_FIGURES",
-    "TURBINE_SPEED",
     "UNSOLVABLE_BAND",
     "ConverterCharacteristic",
-    "ConverterTrimBatch",
-    "ModeSolution",
     "SensitivityResult",
-    "SteadyStates",
-    "clear_trim_cache",
     "converter_characteristic",
     "converter_sensitivity",
-    "trim_batch",
 ]

@@ -1,7 +1,7 @@
 """The converter's steady-state characteristic at a fixed pump speed.
 
 :func:`converter_characteristic` trims every speed ratio in one batched call per stator
-mode (:mod:`~ptctrl.analysis.converter_characteristic.trim`), lets the one-way clutch
+mode (:mod:`~ptctrl.powertrain.converter_steady_state`), lets the one-way clutch
 choose the mode, refines the coupling point and derives torque ratio, capacity factor and
 efficiency (:func:`characteristic_quantities`). The sensitivity study
 (:mod:`~ptctrl.analysis.converter_characteristic.sensitivity`) builds its nominal
@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ptctrl.analysis.converter_characteristic.trim import SteadyStates, trim_batch
 from ptctrl.errors import OperatingPointError
+from ptctrl.powertrain.converter_steady_state import SteadyStates, trim_batch
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -126,7 +126,7 @@ def coupling_bracket(
         The bracketing speed ratios and the locked ``tau_s`` [N·m] there (all NaN if the
         reaction does not change sign below SR 1), the input of
         :meth:`ConverterTrimBatch.coupling_points
-        <ptctrl.analysis.converter_characteristic.trim.ConverterTrimBatch.coupling_points>`.
+        <ptctrl.powertrain.converter_steady_state.ConverterTrimBatch.coupling_points>`.
     """
     keep = converged & (sr < 1.0) & np.isfinite(tau_s)
     order = np.argsort(sr[keep], kind="stable")
@@ -333,7 +333,7 @@ def characteristic_from_states(
     ----------
     states
         Batched steady states (:meth:`ConverterTrimBatch.solve
-        <ptctrl.analysis.converter_characteristic.trim.ConverterTrimBatch.solve>`).
+        <ptctrl.powertrain.converter_steady_state.ConverterTrimBatch.solve>`).
     cols
         Indices of the characteristic's columns, in speed-ratio order of the result.
     coupling_point, stall, w_p, parameters

@@ -25,8 +25,8 @@ from ptctrl.analysis.converter_characteristic.characteristic import (
     coupling_bracket,
     format_values,
 )
-from ptctrl.analysis.converter_characteristic.trim import CONVERTER, trim_batch
 from ptctrl.errors import OperatingPointError, ParameterError
+from ptctrl.powertrain.converter_steady_state import CONVERTER, trim_batch
 
 if TYPE_CHECKING:
     import pandas as pd

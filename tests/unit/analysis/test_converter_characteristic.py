@@ -18,15 +18,14 @@ from matplotlib.figure import Figure
 
 from ptctrl.analysis import (
     UNSOLVABLE_BAND,
-    ConverterTrimBatch,
     converter_characteristic,
     converter_sensitivity,
 )
-from ptctrl.analysis.converter_characteristic import trim_batch
 from ptctrl.cli.main import main
 from ptctrl.errors import OperatingPointError, ParameterError
 from ptctrl.plant.converter.hydrodynamics import Geometry, forward_branch, reverse_branch
 from ptctrl.plant.parameters import load_parameters, packaged_parameter_file
+from ptctrl.powertrain.converter_steady_state import ConverterTrimBatch, trim_batch
 from ptctrl.study.base import StudyContext
 
 W_P = 200.0

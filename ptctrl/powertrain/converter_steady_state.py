@@ -1,4 +1,10 @@
-"""Batched steady states of the converter between two torque sources.
+"""Batched steady states of the torque converter between two torque sources.
+
+The converter's steady characteristic (pump and turbine torque at held pump and turbine
+speeds, the one-way clutch choosing the stator mode) belongs with the converter: the
+quasi-static powertrain model of the MPC tabulates it from here
+(:func:`ptctrl.mpc.quasi_static.converter_map`), and the characteristic and sensitivity
+analyses (:mod:`ptctrl.analysis.converter_characteristic`) are built on it.
 
 One CasADi ``map`` call of a Newton rootfinder per stator mode solves every column
 (speed ratio, pump speed, parameter vector) at once; closed-form initial guesses, batched
