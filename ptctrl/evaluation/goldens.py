@@ -1,8 +1,10 @@
 """Golden closed-loop scenarios: short runs whose KPIs are kept as JSON with tolerances.
 
-``python -m ptctrl.evaluation.goldens --regenerate`` reruns every scenario, rewrites
-``tests/closed_loop/golden/<scenario>.json`` and prints what changed; without
-``--regenerate`` it only compares. Tolerances are per field: wide enough for
+``python -m ptctrl.evaluation.goldens --golden-dir DIR --regenerate`` reruns every
+scenario, rewrites ``DIR/<scenario>.json`` and prints what changed; without
+``--regenerate`` it only compares. ``DIR`` defaults to ``tests/closed_loop/golden`` under
+the working directory (the repository's goldens, when run from its root); the functions
+always take the folder as an argument. Tolerances are per field: wide enough for
 floating-point and solver-timing noise (the closed loop is deterministic apart from
 wall-clock figures, which are not compared), narrow enough that a change of a cost weight
 or of a plant parameter shows (``tests/closed_loop/test_regression.py`` checks both).
@@ -24,20 +26,23 @@ from ptctrl.cycles import DriveCycle, load_cycle
 from ptctrl.evaluation.runner import ClosedLoopRun, grade_rad, run_closed_loop
 
 __all__ = [
-    "GOLDEN_DIR",
+    "DEFAULT_GOLDEN_DIR",
     "SCENARIOS",
     "TOLERANCES",
     "Scenario",
     "compare",
+    "golden_path",
+    "golden_record",
+    "hill_cycle",
     "load_golden",
+    "main",
     "run_scenario",
     "write_golden",
 ]
 
-#: Where the golden files live: the repository's test tree, found next to the package in
-#: a source checkout (editable install) or under the working directory otherwise.
-_IN_CHECKOUT = Path(__file__).resolve().parents[2] / "tests" / "closed_loop" / "golden"
-GOLDEN_DIR = _IN_CHECKOUT if _IN_CHECKOUT.is_dir() else Path("tests") / "closed_loop" / "golden"
+#: The command line's golden folder when ``--golden-dir`` is not given, relative to the
+#: working directory: the repository's goldens when run from its root.
+DEFAULT_GOLDEN_DIR = Path("tests") / "closed_loop" / "golden"
 
 #: Compared KPIs and their tolerances: ``abs`` and ``rel`` (a value passes within either).
 TOLERANCES: dict[str, dict[str, float]] = {
@@ -125,16 +130,19 @@ def golden_record(scenario: Scenario, run: ClosedLoopRun) -> dict[str, Any]:
     }
 
 
-def golden_path(name: str, folder: Path | None = None) -> Path:
-    return (folder or GOLDEN_DIR) / f"{name}.json"
+def golden_path(name: str, golden_dir: Path) -> Path:
+    """The golden file of scenario ``name`` in ``golden_dir``."""
+    return Path(golden_dir) / f"{name}.json"
 
 
-def load_golden(name: str, folder: Path | None = None) -> dict[str, Any]:
-    return json.loads(golden_path(name, folder).read_text())  # type: ignore[no-any-return]
+def load_golden(name: str, golden_dir: Path) -> dict[str, Any]:
+    """The golden record of scenario ``name`` from ``golden_dir``."""
+    return json.loads(golden_path(name, golden_dir).read_text())
 
 
-def write_golden(record: Mapping[str, Any], folder: Path | None = None) -> Path:
-    path = golden_path(str(record["scenario"]), folder)
+def write_golden(record: Mapping[str, Any], golden_dir: Path) -> Path:
+    """Write ``record`` (:func:`golden_record`) into ``golden_dir`` (created if missing)."""
+    path = golden_path(str(record["scenario"]), golden_dir)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
     return path
@@ -168,20 +176,42 @@ def _diff(old: Mapping[str, Any] | None, new: Mapping[str, Any]) -> list[str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Compare the scenarios with their goldens, or ``--regenerate`` them (prints the diff)."""
-    parser = argparse.ArgumentParser(prog="python -m ptctrl.evaluation.goldens", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m ptctrl.evaluation.goldens",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--regenerate", action="store_true", help="rewrite the golden files")
     parser.add_argument("--only", action="append", choices=sorted(SCENARIOS), help="scenario")
-    parser.add_argument("--dir", type=Path, default=None, help="golden folder")
+    parser.add_argument(
+        "--golden-dir",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help=f"folder of the golden files (default: {DEFAULT_GOLDEN_DIR} under the "
+        "working directory, which must exist)",
+    )
     args = parser.parse_args(argv)
+    golden_dir: Path = args.golden_dir
+    if golden_dir is None:
+        golden_dir = DEFAULT_GOLDEN_DIR
+        if not golden_dir.is_dir():
+            # the default is a guess about the working directory: never create it
+            parser.error(
+                f"no golden folder {golden_dir} under {Path.cwd()}: run from the repository "
+                "root or pass --golden-dir DIR"
+            )
+    elif not args.regenerate and not golden_dir.is_dir():
+        parser.error(f"no golden folder {golden_dir}")
     status = 0
     for name in args.only or sorted(SCENARIOS):
         scenario = SCENARIOS[name]
         run = run_scenario(scenario)
         record = golden_record(scenario, run)
-        path = golden_path(name, args.dir)
+        path = golden_path(name, golden_dir)
         old = json.loads(path.read_text()) if path.is_file() else None
         if args.regenerate:
-            write_golden(record, args.dir)
+            write_golden(record, golden_dir)
             print(f"{name}: written {path}")
             print("\n".join(_diff(old, record)))
         elif old is None:

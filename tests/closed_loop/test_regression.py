@@ -1,6 +1,7 @@
 """Closed-loop regression against the golden KPIs (tests/closed_loop/golden/*.json).
 
-Regenerate on purpose with ``python -m ptctrl.evaluation.goldens --regenerate`` (prints the diff).
+Regenerate on purpose with ``python -m ptctrl.evaluation.goldens --regenerate`` from the
+repository root (or ``--golden-dir tests/closed_loop/golden``; it prints the diff).
 """
 
 from __future__ import annotations
@@ -9,15 +10,16 @@ from pathlib import Path
 
 import pytest
 
-from ptctrl.evaluation.goldens import SCENARIOS, compare, golden_record, run_scenario
-from ptctrl.evaluation.goldens import load_golden as _load_golden
+from ptctrl.evaluation.goldens import (
+    SCENARIOS,
+    compare,
+    golden_record,
+    load_golden,
+    run_scenario,
+)
 
-#: The goldens next to this file (the installed package may not sit in the repository).
+#: The goldens next to this file: the package reads goldens only from the folder it is given.
 GOLDEN = Path(__file__).resolve().parent / "golden"
-
-
-def load_golden(name: str) -> dict:
-    return _load_golden(name, GOLDEN)
 
 
 pytestmark = pytest.mark.integration
@@ -37,13 +39,13 @@ def _run(runs, name):
 @pytest.mark.parametrize("name", sorted(SCENARIOS))
 def test_matches_golden(runs, name):
     run = _run(runs, name)
-    failures = compare(golden_record(SCENARIOS[name], run)["kpis"], load_golden(name))
+    failures = compare(golden_record(SCENARIOS[name], run)["kpis"], load_golden(name, GOLDEN))
     assert not failures, "\n".join(failures)
 
 
 def test_golden_files_are_small_json_with_tolerances():
     for name in SCENARIOS:
-        golden = load_golden(name)
+        golden = load_golden(name, GOLDEN)
         assert set(golden["kpis"]) == set(golden["tolerances"])
         assert all({"abs", "rel"} <= set(t) for t in golden["tolerances"].values())
 
@@ -51,14 +53,14 @@ def test_golden_files_are_small_json_with_tolerances():
 def test_goldens_fail_when_a_weight_changes():
     scenario = SCENARIOS["hill5_throttle_mpc"]
     run = run_scenario(scenario, options={"weights": {"speed": 0.5, "terminal_speed": 0.5}})
-    failures = compare(golden_record(scenario, run)["kpis"], load_golden(scenario.name))
+    failures = compare(golden_record(scenario, run)["kpis"], load_golden(scenario.name, GOLDEN))
     assert failures, "a 8x smaller speed weight went unnoticed by the golden comparison"
 
 
 def test_goldens_fail_when_a_plant_parameter_changes():
     scenario = SCENARIOS["hill5_throttle_mpc"]
     run = run_scenario(scenario, params={"vehicle.m": 1417.0 * 1.1})
-    failures = compare(golden_record(scenario, run)["kpis"], load_golden(scenario.name))
+    failures = compare(golden_record(scenario, run)["kpis"], load_golden(scenario.name, GOLDEN))
     assert failures, "a 10% heavier vehicle went unnoticed by the golden comparison"
 
 
