@@ -142,7 +142,7 @@ def _speed_variables(topology: Topology) -> tuple[list[ca.SX], set[str]]:
 # -- 2. kinematic reduction ---------------------------------------------------------------
 def _reduce(topology: Topology, groups: list[KinematicGroup], motion_states: set[str]):
     """Substitutions speed -> coefficient * representative, der(state) likewise."""
-    der_of = {v.sym.name(): c._der_symbol(v) for c in topology.components for v in c.states()}
+    der_of = {v.sym.name(): c.der_symbol(v) for c in topology.components for v in c.states()}
     subs_from: list[ca.SX] = []
     subs_to: list[ca.SX] = []
     z_speed: list[tuple[str, ca.SX]] = []
@@ -250,7 +250,7 @@ def _eliminate(
     owners = [e.owner for e in eqs]
 
     # unknowns: derivatives of the mode's states, then algebraic variables
-    der_of = {v.sym.name(): c._der_symbol(v) for c in topology.components for v in c.states()}
+    der_of = {v.sym.name(): c.der_symbol(v) for c in topology.components for v in c.states()}
     unknowns: list[ca.SX] = [der_of[s.name()] for s in x_syms]
     unknown_names: list[str] = [f"der({n})" for n in x_names]
     input_ids = {id(p) for p in topology.inputs}

@@ -158,7 +158,7 @@ class Equations:
 
     def der(self, state: Variable | ca.SX) -> ca.SX:
         """Time derivative of one of this component's states."""
-        return self.component._der_symbol(state)
+        return self.component.der_symbol(state)
 
     def add(self, *residuals: ca.SX) -> None:
         """Add equations ``0 = residual`` (scalars or column vectors)."""
@@ -318,7 +318,12 @@ class Component:
         """Symbols of every declared parameter, keyed by parameter name."""
         return {k: self._parameter_symbol(k) for k in self.parameter_declarations()}
 
-    def _der_symbol(self, state: Variable | ca.SX) -> ca.SX:
+    def der_symbol(self, state: Variable | ca.SX) -> ca.SX:
+        """The symbol of the time derivative of one of this component's states.
+
+        The same symbol at every call: the equations use it through :meth:`Equations.der`,
+        the assembly solves for it.
+        """
         var = self._find_state(state)
         if var.name not in self._der_symbols:
             self._der_symbols[var.name] = ca.SX.sym(f"der({var.path})")
