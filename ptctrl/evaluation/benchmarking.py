@@ -2,7 +2,8 @@
 
 :func:`sample_problems` drives a closed loop with the real-time iteration and records the
 problem the MPC solved at every sample (the measured initial state and stage parameters,
-and the warm start from the shifted previous solution). :func:`time_solver` then solves
+and the warm start from the shifted previous solution), through the solve observers of
+the MPC's :class:`~ptctrl.mpc.receding_horizon.RecedingHorizon`. :func:`time_solver` then solves
 every recorded instance with any solver of :data:`ptctrl.mpc.solvers.SOLVERS`, from the
 same warm start, and reports times and optimal costs — equal problems, so the costs of
 converged solvers must agree.
@@ -61,13 +62,13 @@ def sample_problems(
     cycle = cycle or load_cycle("udds").segment(18.0, 30.0)
     problem = problem or MpcProblem()
     ctrl = ThrottleMpc(cycle, problem)
-    var = ctrl._variant("open")
-    solver = var.solver
-    original = solver.solve
+    horizon = ctrl.receding_horizon
     instances: list[Instance] = []
     count = {"n": 0}
 
-    def recording(w0, p, lam_g0=None):  # type: ignore[no-untyped-def]
+    def record(variant: str, w0: np.ndarray, p: np.ndarray, lam_g0: np.ndarray | None) -> None:
+        if variant != "open":  # the instances are problems of the open-converter model
+            return
         count["n"] += 1
         if count["n"] % every == 0:
             instances.append(
@@ -78,11 +79,10 @@ def sample_problems(
                     None if lam_g0 is None else np.array(lam_g0, float),
                 )
             )
-        return original(w0, p, lam_g0)
 
-    solver.solve = recording  # type: ignore[method-assign]
+    horizon.observers.append(record)
     run_cycle(cycle, controller=ctrl, dt=problem.sample_time)
-    return var.tr, instances
+    return horizon.variant("open").tr, instances
 
 
 def plan_cost(tr: Transcription, solver: object, w: np.ndarray, p: np.ndarray) -> float:
@@ -101,7 +101,7 @@ def time_solver(
     """Solve every instance with solver ``name`` (fastest of ``repeats`` calls each)."""
     solver = make_solver(tr, name)
     if hasattr(solver, "report_cost"):
-        solver.report_cost = True  # type: ignore[attr-defined]
+        solver.report_cost = True
     times, costs, ok, ws = [], [], [], []
     for inst in instances:
         best = None

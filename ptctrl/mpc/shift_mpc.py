@@ -15,8 +15,10 @@ methods:
     penalties, engine speed within idle … limiter and torque within the full-load curve
     as constraints. The throttle and brake then come from one warm-started real-time
     iteration of the throttle-MPC problem (:mod:`ptctrl.mpc.transcription`,
-    :mod:`ptctrl.mpc.solvers`) with the planned gears as its stage parameters, or from
-    the baseline driver (``throttle="driver"``).
+    :mod:`ptctrl.mpc.solvers`, solved by the
+    :class:`~ptctrl.mpc.receding_horizon.RecedingHorizon` the throttle MPC uses too) with
+    the planned gears as its stage parameters, or from the baseline driver
+    (``throttle="driver"``).
 ``"nlp"``
     The throttle-MPC problem itself is solved (one RTI step, warm-started from the
     shifted previous solution) for each gear sequence of its 2 s horizon with at most one
@@ -37,7 +39,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -45,7 +47,7 @@ import numpy as np
 from ptctrl.controllers import Driver, DriverGains, EngineCalibration, ShiftSchedule
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import PtctrlError
-from ptctrl.mpc.control_model import ControlModel, build_control_model, gear_parameters
+from ptctrl.mpc.control_model import gear_parameters
 from ptctrl.mpc.dp import (
     N_STATES,
     DpResult,
@@ -55,12 +57,11 @@ from ptctrl.mpc.dp import (
     state_index,
     transition_costs,
 )
-from ptctrl.mpc.estimation import FullStateFeedback
 from ptctrl.mpc.lockup import LockupCommand
 from ptctrl.mpc.problem import MpcProblem
 from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain, cached_model
-from ptctrl.mpc.solvers import MpcSolver, SolveResult, make_solver
-from ptctrl.mpc.transcription import Transcription, transcribe
+from ptctrl.mpc.receding_horizon import RecedingHorizon
+from ptctrl.mpc.solvers import SolveResult
 from ptctrl.sim.closed_loop import Action
 
 __all__ = [
@@ -210,14 +211,6 @@ def plan_gears(
     return GearPlan(states // 2 + 1, (states % 2).astype(bool), cost)
 
 
-@dataclass
-class _Variant:
-    model: ControlModel
-    tr: Transcription
-    solver: MpcSolver
-    estimator: FullStateFeedback
-
-
 class ShiftMpc:
     """Controller (:class:`~ptctrl.sim.Controller` protocol) running the shift MPC.
 
@@ -243,6 +236,14 @@ class ShiftMpc:
     replay
         A DP optimum whose gears and lock-up are replayed instead of planned (the throttle
         MPC then runs on the optimal gears: a like-for-like reference for the planner).
+
+    Attributes
+    ----------
+    receding_horizon
+        The :class:`~ptctrl.mpc.receding_horizon.RecedingHorizon` solving the throttle-MPC
+        problem (its variants, plan and solve observers).
+    gear_plan
+        The last :class:`GearPlan` (``None`` after a gear fallback).
     """
 
     def __init__(
@@ -280,10 +281,10 @@ class ShiftMpc:
         self.lockup = lockup or LockupCommand(converter=self.qs.converter)
         self.replay = replay
         self._gears = [gear_parameters(self._params, g) for g in range(1, N_GEARS + 1)]
-        self._variants: dict[str, _Variant] = {}
+        self.receding_horizon = RecedingHorizon(self._params, self.problem)
         if self.settings.throttle == "mpc" or self.settings.gear_method == "nlp":
-            self._variant("open")  # compile now, not in the loop
-            self._variant("locked")
+            self.receding_horizon.variant("open")  # compile now, not in the loop
+            self.receding_horizon.variant("locked")
         self.reset(0.0)
 
     # -- Controller protocol ----------------------------------------------------------
@@ -291,19 +292,23 @@ class ShiftMpc:
     def measurements(self) -> tuple[str, ...]:
         names = {"vehicle.v", "engine.T_m", *EngineCalibration.measurements}
         names.update(LockupCommand.measurements)
-        for v in self._variants.values():
+        for v in self.receding_horizon.variants.values():
             names.update(v.estimator.measurements)
         return tuple(sorted(names))
+
+    @property
+    def fallbacks(self) -> dict[str, int]:
+        """Fallbacks since the last reset: ``plan`` (previous plan shifted), ``driver``
+        (the baseline driver's pedals) and ``gear`` (the schedule's gear, no plan)."""
+        return {**self.receding_horizon.fallbacks, "gear": self._gear_fallbacks}
 
     def reset(self, t0: float) -> None:
         self.driver.reset()
         self.schedule.reset(1)
         self.lockup.reset()
         self.gear, self._shift_t = 1, -1e9
-        self._plan: tuple[str, np.ndarray, np.ndarray | None, float] | None = None
-        self._u_prev = np.zeros(2)
-        self._v_prev: float | None = None
-        self.fallbacks = {"plan": 0, "driver": 0, "gear": 0}
+        self.receding_horizon.reset()
+        self._gear_fallbacks = 0
         self.gear_plan: GearPlan | None = None
         self._nlp_best: tuple[str, int, SolveResult, np.ndarray] | None = None
 
@@ -331,14 +336,14 @@ class ShiftMpc:
             self.gear, self._shift_t = target, t
         if holding:
             throttle, brake = driver_pedals
-            self._plan = None
+            self.receding_horizon.plan = None
             info["mode"] = "hold"
         elif self.settings.throttle == "driver":
             throttle, brake = driver_pedals
             info["mode"] = "driver"
         else:
             throttle, brake = self._throttle(t, y, info, driver_pedals)
-        self._u_prev, self._v_prev = np.array([throttle, brake]), v
+        self.receding_horizon.remember(np.array([throttle, brake]), v)
         inputs = {
             "brake.command": float(brake),
             **self.calibration.engine_inputs(float(throttle), y),
@@ -373,7 +378,7 @@ class ShiftMpc:
                 grade=self.grade,
             )
         except PtctrlError:
-            self.fallbacks["gear"] += 1
+            self._gear_fallbacks += 1
             info["gear_fallback"] = True
             self.gear_plan = None
             return self.schedule.gear, False
@@ -390,9 +395,11 @@ class ShiftMpc:
         self._nlp_best = None
         if t - self._shift_t < self.settings.min_dwell_s:
             return self.gear
-        var = self._variant("locked" if self.lockup.state == "locked" else "open")
+        rh = self.receding_horizon
+        name = "locked" if self.lockup.state == "locked" else "open"
+        var = rh.variant(name)
         tr, N = var.tr, self.problem.horizon
-        X0 = self._X0(var, y)
+        X0 = rh.initial_state(name, y)
         v_ref = self._v_ref(t, N)
         w_min = self.qs.lockup_min_speed if self.lockup.state == "locked" else self.qs.w_idle
         candidates: list[tuple[int, int | None]] = [(self.gear, None)]
@@ -410,11 +417,10 @@ class ShiftMpc:
             if k is not None:
                 gears[k:] = g
             P = self._stage_parameters(y, gears, v_ref)
-            p = tr.parameters(X0, P)
-            w0, lam0 = self._initial_guess(var, X0, P)
-            res = var.solver.solve(w0, p, lam0)
+            res = rh.solve(name, X0, P, repeats=1)
             if not res.success:
                 continue
+            p = tr.parameters(X0, P)
             _, U = tr.unpack(res.w)
             w = tr.pack(tr.rollout(X0, U, P), U)
             cost = getattr(var.solver, "stage_cost", var.solver.cost)(w, p)
@@ -425,26 +431,14 @@ class ShiftMpc:
             )
             if cost < best_cost:
                 best, best_cost = (g if k == 0 else self.gear), cost
-                self._nlp_best = (var.model.variant, int(gears[0]), res, P)
+                self._nlp_best = (name, int(gears[0]), res, P)
         info["nlp_candidates"] = len(candidates)
         info["nlp_time_s"] = time.perf_counter() - t0
         return best
 
     # -- throttle MPC -----------------------------------------------------------------
-    def _variant(self, name: str) -> _Variant:
-        if name not in self._variants:
-            model = build_control_model(self._params, name)
-            tr = transcribe(model, self.problem)
-            self._variants[name] = _Variant(model, tr, make_solver(tr), FullStateFeedback(model))
-        return self._variants[name]
-
     def _v_ref(self, t: float, N: int) -> np.ndarray:
         return np.asarray(self.cycle.speed_at(t + self.problem.sample_time * np.arange(N + 1)))
-
-    def _X0(self, var: _Variant, y: Mapping[str, float]) -> np.ndarray:
-        x = var.estimator.estimate(y)
-        v_prev = float(y["vehicle.v"]) if self._v_prev is None else self._v_prev
-        return var.tr.augment(x, self._u_prev, v_prev)
 
     def _stage_parameters(
         self, y: Mapping[str, float], gears: np.ndarray, v_ref: np.ndarray
@@ -469,21 +463,6 @@ class ShiftMpc:
             gears[1:] = plan.gear[k[1:]]
         return gears
 
-    def _initial_guess(
-        self, var: _Variant, X0: np.ndarray, P: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray | None]:
-        tr = var.tr
-        if self._plan is not None and self._plan[0] == var.model.variant:
-            _, w_prev, lam, _ = self._plan
-            _, U = tr.unpack(w_prev)
-            U = np.vstack([U[1:], U[-1:]])
-            if lam is not None:
-                lam = np.concatenate([lam[tr.nX + tr.nh :], lam[-(tr.nX + tr.nh) :]])
-        else:
-            U = np.tile(np.concatenate([self._u_prev, [0.0, 0.0]]), (tr.N, 1))
-            lam = None
-        return tr.pack(tr.rollout(X0, U, P), U), lam
-
     def _throttle(
         self,
         t: float,
@@ -491,64 +470,17 @@ class ShiftMpc:
         info: dict[str, Any],
         driver_pedals: tuple[float, float],
     ) -> tuple[float, float]:
+        rh = self.receding_horizon
         name = "locked" if self.lockup.state == "locked" else "open"
-        var = self._variant(name)
         best = self._nlp_best
         if best is not None and best[:2] == (name, self.gear):  # the nlp winner, as applied
             _, _, res, P = best
             info.update(mode="mpc", variant=name, success=res.success, status=res.status)
-            return self._apply(t, var, res, P, driver_pedals, info)
-        tr, N = var.tr, self.problem.horizon
-        X0 = self._X0(var, y)
+            return rh.apply(t, name, res, P, driver_pedals, info)
+        N = self.problem.horizon
+        X0 = rh.initial_state(name, y)
         P = self._stage_parameters(y, self._planned_stage_gears(N), self._v_ref(t, N))
-        p = tr.parameters(X0, P)
-        cold = self._plan is None or self._plan[0] != name
-        w0, lam0 = self._initial_guess(var, X0, P)
-        res = var.solver.solve(w0, p, lam0)
-        for _ in range(2 if cold else 0):  # a cold start takes a few more iterations
-            if not res.success:
-                break
-            _, U = tr.unpack(res.w)
-            res2 = var.solver.solve(tr.pack(tr.rollout(X0, U, P), U), p, res.lam_g)
-            res = replace(res2, solve_time_s=res.solve_time_s + res2.solve_time_s)
+        res = rh.solve(name, X0, P)
         info.update(mode="mpc", variant=name, success=res.success, status=res.status)
         info["mpc_solve_time_s"] = res.solve_time_s
-        return self._apply(t, var, res, P, driver_pedals, info)
-
-    def _apply(
-        self,
-        t: float,
-        var: _Variant,
-        res: SolveResult,
-        P: np.ndarray,
-        driver_pedals: tuple[float, float],
-        info: dict[str, Any],
-    ) -> tuple[float, float]:
-        tr = var.tr
-        X, U = tr.unpack(res.w)
-        lb, ub = tr.lbU[:2], tr.ubU[:2]
-        ok = bool(res.success and np.all(np.isfinite(res.w)))
-        ok = ok and bool(np.all(U[0, :2] >= lb - 1e-6) and np.all(U[0, :2] <= ub + 1e-6))
-        if ok:
-            self._plan = (var.model.variant, res.w, res.lam_g, t)
-            info["fallback"] = None
-            dt = self.problem.sample_time
-            info["prediction"] = {
-                "t": (t + dt * np.arange(tr.N + 1)).tolist(),
-                "v": X[:, var.model.speed_index].tolist(),
-            }
-            u0 = np.clip(U[0, :2], lb, ub)
-            return float(u0[0]), float(u0[1])
-        if self._plan is not None and self._plan[0] == var.model.variant:
-            k = round((t - self._plan[3]) / self.problem.sample_time)
-            if 0 < k < tr.N:
-                _, U_prev = tr.unpack(self._plan[1])
-                self.fallbacks["plan"] += 1
-                info["fallback"] = "plan"
-                u0 = np.clip(U_prev[k, :2], lb, ub)
-                return float(u0[0]), float(u0[1])
-        self._plan = None
-        self.fallbacks["driver"] += 1
-        info["fallback"] = "driver"
-        return driver_pedals
-
+        return rh.apply(t, name, res, P, driver_pedals, info)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from ptctrl.cycles import DriveCycle
-from ptctrl.mpc.problem import MpcProblem
 from ptctrl.evaluation.runner import run_closed_loop
+from ptctrl.mpc.problem import MpcProblem
 from ptctrl.mpc.solvers import SolveResult
 from ptctrl.mpc.throttle_mpc import ThrottleMpc
 from ptctrl.powertrain import default_parameters, run_cycle
@@ -44,7 +44,7 @@ def test_ipopt_iteration_limit_one_falls_back():
 def test_intermittent_failures_use_the_shifted_previous_plan():
     cycle = _launch()
     ctrl = ThrottleMpc(cycle, MpcProblem(), params=default_parameters())
-    solver = ctrl._variant("open").solver
+    solver = ctrl.receding_horizon.variant("open").solver
     original = solver.solve
     calls = {"n": 0}
 
