@@ -15,6 +15,7 @@ __all__ = [
     "deg_to_rad",
     "kmh_to_m_s",
     "m_s_to_kmh",
+    "pa_to_bar",
     "rad_s_to_rpm",
     "rad_to_deg",
     "rpm_to_rad_s",
@@ -104,3 +105,8 @@ def deg_to_rad(angle_deg: float) -> float:
 def rad_to_deg(angle_rad: float) -> float:
     """Convert an angle from radians to degrees (as :func:`math.degrees`, for arrays too)."""
     return angle_rad * (180.0 / math.pi)
+
+
+def pa_to_bar(pressure_pa: float) -> float:
+    """Convert a pressure from Pa to bar (as ``p / 1e5``, for arrays and CasADi too)."""
+    return pressure_pa / 1e5

@@ -33,6 +33,7 @@ from ptctrl.plant import Plant, PlantBuilder
 from ptctrl.plant.engine.multicycle import MultiCycleEngine
 from ptctrl.plant.library import PID, PMDCMotor, SpeedSensor, TorqueSensor
 from ptctrl.sim import SimulationResult, SolverOptions, simulate
+from ptctrl.units import pa_to_bar, rpm_to_rad_s
 
 __all__ = [
     "DEFAULT_PARAMS",
@@ -42,7 +43,7 @@ __all__ = [
     "engine_dyno",
 ]
 
-_RPM = math.pi / 30
+_RPM = rpm_to_rad_s(1.0)  # rad/s per rpm: w_ref = rpm * _RPM
 #: Dynamometer and controller parameters (the engine keeps its defaults, which are those
 #: of ``sedan_engine_multicycle.toml``).
 DEFAULT_PARAMS: dict[str, float] = {
@@ -71,7 +72,7 @@ class EngineDynoExample(Example):
         The fast path's steady state used for the start (manifold, current).
     """
 
-    w_ref: float = 3000 * _RPM
+    w_ref: float = rpm_to_rad_s(3000)
     options: SolverOptions = field(default_factory=SolverOptions)
     start: dict[str, float] = field(default_factory=dict)
 
@@ -221,7 +222,7 @@ def dyno_summary(example: EngineDynoExample, res: SimulationResult, t_settle: fl
         "speed_ripple_rpm": float(np.ptp(w[sel])) / _RPM,
         "shaft_torque_mean_Nm": mean(tau),
         "shaft_torque_p2p_Nm": float(np.ptp(tau[sel])),
-        "bmep_bar": mean(res["engine.torque_brake"]) * 4 * math.pi / V_tot / 1e5,
+        "bmep_bar": pa_to_bar(mean(res["engine.torque_brake"]) * 4 * math.pi / V_tot),
         "fuel_rate_kg_s": mean(res["engine.fuel_rate"]),
         "cycles_averaged": n,
         "t_settle_s": t_settle,

@@ -32,10 +32,11 @@ import pandas as pd
 
 from ptctrl.examples.engine_dyno import dyno_summary, engine_dyno
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import pa_to_bar, rad_to_deg, rpm_to_rad_s
 
 __all__ = ["STUDY", "run"]
 
-_RPM = math.pi / 30
+_RPM = rpm_to_rad_s(1.0)
 
 
 def run(context: StudyContext) -> StudyOutput:
@@ -103,9 +104,11 @@ def run(context: StudyContext) -> StudyOutput:
 
     one = t >= t[-1] - cycle
     fig, ax = plt.subplots(figsize=(7, 3.8))
-    theta = np.degrees(res["engine.theta"][one] - res["engine.theta"][one][0])
+    theta = rad_to_deg(res["engine.theta"][one] - res["engine.theta"][one][0])
     for i in (1, 2, 3, 4):
-        ax.plot(theta, res[f"engine.cyl{i}_pressure"][one] / 1e5, lw=1.2, label=f"cylinder {i}")
+        ax.plot(
+            theta, pa_to_bar(res[f"engine.cyl{i}_pressure"][one]), lw=1.2, label=f"cylinder {i}"
+        )
     ax.set_xlabel("crank angle over the last cycle [deg]")
     ax.set_ylabel("pressure [bar]")
     ax.set_title("Cylinder pressures (firing order 1-2-4-3)")

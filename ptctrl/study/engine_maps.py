@@ -30,12 +30,13 @@ from ptctrl.plant.engine.cylinder import crank, geometry
 from ptctrl.plant.engine.cylinder.burned_kinetics import kinetics_available
 from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine, DynoLoad
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import pa_to_bar, rad_to_deg, rpm_to_rad_s
 
 __all__ = ["SPEEDS_RPM", "STUDY", "piston_fmep", "run", "wot_point"]
 
 #: Speeds of the full study [rpm].
 SPEEDS_RPM = (1000.0, 2000.0, 3000.0, 4000.0, 5000.0)
-_RPM = math.pi / 30
+_RPM = rpm_to_rad_s(1.0)
 _M_NO, _M_CO = 30.006e-3, 28.010e-3  # kg/mol
 
 
@@ -77,14 +78,14 @@ def wot_point(engine: CycleResolvedEngine, rpm: float, t_final: float) -> dict[s
     fuel = sum(c.fuel_mass for c in cycles) / span
     out = {
         "rpm": rpm,
-        "spark_deg_btdc": math.degrees(spark),
+        "spark_deg_btdc": rad_to_deg(spark),
         "brake_torque_Nm": tau_b,
         "brake_power_kW": power / 1e3,
-        "bmep_bar": tau_b * 4 * math.pi / V_tot / 1e5,
-        "imep_gross_bar": float(np.mean([c.imep_gross for c in cycles])) / 1e5,
-        "fmep_bar": float(np.mean(res["torque_friction"][last])) * 4 * math.pi / V_tot / 1e5,
-        "fmep_piston_bar": piston_fmep(v, w) / 1e5,
-        "p_max_bar": float(np.mean([c.p_max for c in cycles])) / 1e5,
+        "bmep_bar": pa_to_bar(tau_b * 4 * math.pi / V_tot),
+        "imep_gross_bar": pa_to_bar(float(np.mean([c.imep_gross for c in cycles]))),
+        "fmep_bar": pa_to_bar(float(np.mean(res["torque_friction"][last])) * 4 * math.pi / V_tot),
+        "fmep_piston_bar": pa_to_bar(piston_fmep(v, w)),
+        "p_max_bar": pa_to_bar(float(np.mean([c.p_max for c in cycles]))),
         "fuel_rate_g_s": fuel * 1e3,
         "bsfc_g_kWh": fuel / power * 3.6e9,
         "brake_efficiency": power / (fuel * v["LHV"]),

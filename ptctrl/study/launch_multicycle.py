@@ -26,10 +26,11 @@ from ptctrl.powertrain import build_powertrain
 from ptctrl.powertrain.scenarios import run_profile
 from ptctrl.sim import SolverOptions
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import m_s_to_kmh, rpm_to_rad_s
 
 __all__ = ["GRADE_UPHILL", "IDLE_RPM", "STUDY", "agreement", "sampled_speed"]
 
-RPM = math.pi / 30
+RPM = rpm_to_rad_s(1.0)
 #: Idle speed of the launch (thesis: engine from 600 rpm).
 IDLE_RPM = 600.0
 #: Uphill grade of the third run (6 %) [rad].
@@ -101,8 +102,8 @@ def _figures(ctx: StudyContext, runs: dict[str, Any]) -> list:
     ax[0].plot(mv.t, mv["engine.w"] / RPM, "k--", lw=1.0, label="mean-value engine")
     ax[0].set_ylabel("engine speed [rpm]")
     ax[0].legend(loc="lower right")
-    ax[1].plot(mc.t, mc["vehicle.v"] * 3.6, label="multi-cycle")
-    ax[1].plot(mv.t, mv["vehicle.v"] * 3.6, "k--", label="mean-value")
+    ax[1].plot(mc.t, m_s_to_kmh(mc["vehicle.v"]), label="multi-cycle")
+    ax[1].plot(mv.t, m_s_to_kmh(mv["vehicle.v"]), "k--", label="mean-value")
     ax[1].set_ylabel("vehicle speed [km/h]")
     ax[1].legend(loc="lower right")
     ax[2].plot(mc.t, mc["vehicle.a"], lw=0.5, label="multi-cycle")
@@ -143,7 +144,7 @@ def _figures(ctx: StudyContext, runs: dict[str, Any]) -> list:
     for key, label in (("uphill", "grade 6 %, WOT"), ("part_load", "flat, throttle 30 %")):
         for engine, style in (("multicycle", "-"), ("mvem", "--")):
             r = runs[f"{key}_{engine}"]
-            ax[0].plot(r.t, r["vehicle.v"] * 3.6, style, label=f"{label}, {engine}")
+            ax[0].plot(r.t, m_s_to_kmh(r["vehicle.v"]), style, label=f"{label}, {engine}")
             ax[1].plot(r.t, r["engine.w"] / RPM, style, lw=0.6)
     ax[0].set_ylabel("vehicle speed [km/h]")
     ax[0].legend(fontsize=8)

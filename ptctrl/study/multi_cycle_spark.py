@@ -14,16 +14,15 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine, DynoLoad
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import deg_to_rad, pa_to_bar, rad_to_deg, rpm_to_rad_s
 
 __all__ = ["SPARK_SEQUENCE_DEG", "STUDY", "run"]
 
 #: Spark advance of consecutive engine cycles [deg BTDC].
 SPARK_SEQUENCE_DEG = (10.0, 40.0, 25.0, 0.0, 50.0, 25.0)
-_W = 3000 * math.pi / 30
+_W = rpm_to_rad_s(3000)
 
 
 def run(context: StudyContext) -> StudyOutput:
@@ -37,11 +36,11 @@ def run(context: StudyContext) -> StudyOutput:
     def spark(t: float) -> float:
         # engine cycle k: cylinder 1 starts it at k·cycle, cylinders 2, 4, 3 a quarter, half
         # and three quarters of a cycle later; switching 1/8 cycle early gives all four seq[k]
-        return math.radians(seq[min(int(t / cycle + 0.125), n - 1)])
+        return deg_to_rad(seq[min(int(t / cycle + 0.125), n - 1)])
 
     engine = CycleResolvedEngine(context.params)
     res = engine.simulate(n * cycle - 1e-9, load=DynoLoad(w_ref=_W), spark_advance=spark)
-    psi = np.degrees(res.pressure_angles())
+    psi = rad_to_deg(res.pressure_angles())
     fig, ax = plt.subplots(figsize=(9, 4))
     rows = []
     for c in res.cycles:
@@ -49,10 +48,10 @@ def run(context: StudyContext) -> StudyOutput:
             {
                 "cylinder": c.cylinder,
                 "t_start_s": c.t_start,
-                "spark_deg_btdc": math.degrees(c.spark_advance),
-                "imep_gross_bar": c.imep_gross / 1e5,
-                "p_max_bar": c.p_max / 1e5,
-                "theta_p_max_deg_atdc": math.degrees(c.theta_p_max),
+                "spark_deg_btdc": rad_to_deg(c.spark_advance),
+                "imep_gross_bar": pa_to_bar(c.imep_gross),
+                "p_max_bar": pa_to_bar(c.p_max),
+                "theta_p_max_deg_atdc": rad_to_deg(c.theta_p_max),
                 "T_exhaust_K": c.T_exhaust,
             }
         )
@@ -60,9 +59,9 @@ def run(context: StudyContext) -> StudyOutput:
             k = round(c.t_start / cycle)
             ax.plot(
                 720 * k + 360 + psi,
-                c.pressure / 1e5,
+                pa_to_bar(c.pressure),
                 lw=1.4,
-                label=f"cycle {k + 1}: spark {math.degrees(c.spark_advance):.0f}° BTDC",
+                label=f"cycle {k + 1}: spark {rad_to_deg(c.spark_advance):.0f}° BTDC",
             )
     ax.set_xlabel("crank angle of cylinder 1 [deg], 0 = intake TDC of the first cycle")
     ax.set_ylabel("pressure [bar]")

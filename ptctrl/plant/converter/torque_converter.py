@@ -10,6 +10,7 @@ import casadi as ca
 from ptctrl.errors import AssemblyError
 from ptctrl.plant.component import Component, Equations, Mode, Parameter
 from ptctrl.plant.converter.hydrodynamics import Geometry, blend, forward_branch, reverse_branch
+from ptctrl.units import deg_to_rad
 
 __all__ = ["TorqueConverter"]
 
@@ -83,10 +84,8 @@ class TorqueConverter(Component):
     r_t = Parameter("m", default=0.066, positive=True, doc="turbine exit radius")
     r_s = Parameter("m", default=0.06, positive=True, doc="stator exit radius")
     alpha_p = Parameter("rad", default=0.0, **_ANGLE, doc="pump exit blade angle")
-    alpha_t = Parameter(
-        "rad", default=math.radians(-59.04), **_ANGLE, doc="turbine exit blade angle"
-    )
-    alpha_s = Parameter("rad", default=math.radians(65.0), **_ANGLE, doc="stator exit blade angle")
+    alpha_t = Parameter("rad", default=deg_to_rad(-59.04), **_ANGLE, doc="turbine exit blade angle")
+    alpha_s = Parameter("rad", default=deg_to_rad(65.0), **_ANGLE, doc="stator exit blade angle")
     alpha_p_in = Parameter("rad", default=0.0, **_ANGLE, doc="pump inlet blade angle")
     alpha_t_in = Parameter("rad", default=0.0, **_ANGLE, doc="turbine inlet blade angle")
     alpha_s_in = Parameter("rad", default=0.0, **_ANGLE, doc="stator inlet blade angle")

@@ -20,6 +20,8 @@ from typing import TypeAlias
 
 import casadi as ca
 
+from ptctrl.units import rad_s_to_rpm
+
 __all__ = [
     "AFR_STOICH_ISOOCTANE",
     "ETA_N_RPM",
@@ -300,7 +302,7 @@ def eta_n_coefficients_si(
     c_rpm: Sequence[float] = ETA_N_RPM,
 ) -> tuple[float, float, float]:
     """Convert ``η_n`` coefficients for ``n`` in rpm to ``w`` in rad/s (``n = 30w/π``)."""
-    k = 30.0 / math.pi
+    k = rad_s_to_rpm(1.0)  # rpm per rad/s
     return (float(c_rpm[0]), float(c_rpm[1]) * k, float(c_rpm[2]) * k**2)
 
 

@@ -20,11 +20,14 @@ import casadi as ca
 
 from ptctrl.plant.component import Component, Equations, Parameter
 from ptctrl.plant.engine import gas
+from ptctrl.units import deg_to_rad, rpm_to_rad_s
 
 __all__ = ["MeanValueEngine"]
 
-_RPM = math.pi / 30.0  # rad/s per rpm
-_DEG = math.pi / 180.0
+#: rad/s per rpm and rad per degree; the defaults are ``n * _RPM``, i.e. n·(π/30), as
+#: calibrated (``rpm_to_rad_s(n)`` = n·π/30 differs in the last bit for some n, e.g. 6400)
+_RPM = rpm_to_rad_s(1.0)
+_DEG = deg_to_rad(1.0)
 _C1, _C2 = gas.eta_n_coefficients_si()[1:]
 
 

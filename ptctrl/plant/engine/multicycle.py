@@ -73,6 +73,7 @@ from ptctrl.plant.component import (
 from ptctrl.plant.engine import gas
 from ptctrl.plant.engine.cylinder import crank, geometry, thermo
 from ptctrl.plant.engine.cylinder.closed_cycle import SCALES, ClosedCycleModel
+from ptctrl.units import deg_to_rad, rpm_to_rad_s
 
 __all__ = [
     "CYLINDERS",
@@ -85,8 +86,9 @@ __all__ = [
     "valve_step",
 ]
 
-_RPM = math.pi / 30.0
-_DEG = math.pi / 180.0
+#: rad/s per rpm and rad per degree (as in :mod:`~ptctrl.plant.engine.mean_value`)
+_RPM = rpm_to_rad_s(1.0)
+_DEG = deg_to_rad(1.0)
 _C1, _C2 = gas.eta_n_coefficients_si()[1:]
 _P_S, _T_S, _ = SCALES
 #: Values of each cylinder's mode variable ``cylN``, in cycle order.

@@ -54,6 +54,7 @@ from ptctrl.plant.engine.cylinder.conditions import (
 )
 from ptctrl.plant.engine.cylinder.rk4 import rk4_phase
 from ptctrl.plant.engine.cylinder.solution import ClosedCycleSolution
+from ptctrl.units import deg_to_rad, rpm_to_rad_s
 
 __all__ = [
     "PHASES",
@@ -67,7 +68,6 @@ __all__ = [
 ]
 
 PHASES = ("compression", "combustion", "expansion")
-_DEG = math.pi / 180.0
 _P_S, _T_S, _E_S = 1e5, 1e3, 1e2  # state scales: bar, 1000 K, 100 J
 #: Scales of the integrated states ``(pressure [Pa], temperature [K], energy [J])``.
 SCALES = (_P_S, _T_S, _E_S)
@@ -191,9 +191,9 @@ class ClosedCycleModel:
             raise ParameterError(f"model built for burn law '{self.burn}', conditions use {law}")
         values = {
             **asdict(geo),
-            "w": cond.rpm * math.pi / 30.0,
+            "w": rpm_to_rad_s(cond.rpm),
             "m": cond.trapped_mass,
-            "theta_spark": -cond.spark_advance_deg * _DEG,
+            "theta_spark": deg_to_rad(-cond.spark_advance_deg),
             "phi": cond.phi,
             "x_dil": cond.x_dil,
             "T_ivc": cond.T_ivc,
@@ -210,8 +210,8 @@ class ClosedCycleModel:
             values |= {
                 "wiebe_a": law.a,
                 "wiebe_m": law.m,
-                "wiebe_duration": law.duration_deg * _DEG,
-                "wiebe_delay": law.delay_deg * _DEG,
+                "wiebe_duration": deg_to_rad(law.duration_deg),
+                "wiebe_delay": deg_to_rad(law.delay_deg),
             }
         else:
             values |= asdict(law)

@@ -39,11 +39,12 @@ from ptctrl.errors import ParameterError
 from ptctrl.plant.engine import gas
 from ptctrl.plant.engine.cylinder import crank_window, geometry, thermo
 from ptctrl.plant.engine.cylinder.closed_cycle import SCALES, ClosedCycleModel
+from ptctrl.units import deg_to_rad, rad_s_to_rpm, rpm_to_rad_s
 
 __all__ = ["CycleRecord", "CycleResolvedEngine", "DynoLoad", "MultiCycleResult"]
 
 _ORDER = (1, 2, 4, 3)
-_DEG = math.pi / 180.0
+_SPARK_ADVANCE = deg_to_rad(25)  # default of simulate()
 Signal = float | Callable[[float], float]
 
 
@@ -56,7 +57,7 @@ class DynoLoad:
     inertia ``J`` rigidly on the crank.
     """
 
-    w_ref: float = 3000 * math.pi / 30
+    w_ref: float = rpm_to_rad_s(3000)
     kp: float = 50.0
     ti: float = 1.0
     td: float = 5.0
@@ -370,7 +371,7 @@ class CycleResolvedEngine:
         t_final: float,
         *,
         throttle: Signal = 1.0,
-        spark_advance: Signal = 25 * _DEG,
+        spark_advance: Signal = _SPARK_ADVANCE,
         phi: Signal = 1.0,
         egr_area: Signal = 0.0,
         load: DynoLoad | None = None,
@@ -408,7 +409,7 @@ class CycleResolvedEngine:
                 ("egr", egr_area),
             )
         }
-        w0 = float(w0 if w0 is not None else (load.w_ref if load else 3000 * math.pi / 30))
+        w0 = float(w0 if w0 is not None else (load.w_ref if load else rpm_to_rad_s(3000)))
         if not w0 > 0:
             raise ParameterError(f"initial speed must be > 0 rad/s, got {w0}")
         if load is not None:
@@ -419,7 +420,7 @@ class CycleResolvedEngine:
             h = math.pi / crank_window.N_STEPS / w0
             if rate * h > 2.5:
                 raise ParameterError(
-                    f"dynamometer PID too stiff for the fast path at {w0 * 30 / math.pi:.0f} rpm "
+                    f"dynamometer PID too stiff for the fast path at {rad_s_to_rpm(w0):.0f} rpm "
                     f"(rate {rate:.3g} 1/s × step {h:.2g} s > 2.5): lower t_D or K_P, or "
                     "lengthen the derivative filter"
                 )

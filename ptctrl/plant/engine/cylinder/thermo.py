@@ -33,6 +33,8 @@ from typing import TypeAlias
 import casadi as ca
 import numpy as np
 
+from ptctrl.units import pa_to_bar
+
 __all__ = [
     "AFR_STOICH",
     "LHV_ISOOCTANE",
@@ -348,7 +350,7 @@ def hohenberg_coefficient(
     through a non-physical pressure, where the fractional powers would give NaN and
     stall the step control; the floor never acts on a physical state.
     """
-    p_bar, T_pos = ca.fmax(p, 1.0) / 1e5, ca.fmax(T, 1.0)
+    p_bar, T_pos = pa_to_bar(ca.fmax(p, 1.0)), ca.fmax(T, 1.0)
     return c * V**-0.06 * p_bar**0.8 * T_pos**-0.4 * (mean_piston_speed + speed_offset) ** 0.8
 
 
