@@ -18,7 +18,6 @@ three samples around the maximum.
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -33,6 +32,7 @@ from ptctrl.plant.engine.cylinder.closed_cycle import (
     CylinderGeometry,
     WiebeLaw,
 )
+from ptctrl.units import deg_to_rad, rad_to_deg
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -101,7 +101,7 @@ class EngineCycleResult:
         return cls(
             solution=sol,
             p_max_bar=p_pk / 1e5,
-            theta_p_max_deg_atdc=math.degrees(theta_pk),
+            theta_p_max_deg_atdc=rad_to_deg(theta_pk),
             T_b_max_K=float(np.nanmax(sol["T_b"])),
             imep_gross_bar=work / sol.geometry.displaced_volume / 1e5,
             eta_ind_gross=work / s["E_fuel"],
@@ -126,7 +126,7 @@ class EngineCycleResult:
         import matplotlib.pyplot as plt
 
         sol = self.solution
-        deg = np.degrees(sol.theta)
+        deg = rad_to_deg(sol.theta)
         figs: dict[str, Figure] = {}
 
         fig, ax = plt.subplots(figsize=(6.5, 4.2))
@@ -167,9 +167,9 @@ class EngineCycleResult:
         figs["mass_fraction_burned"] = fig
 
         fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
-        rad = math.pi / 180
-        a1.plot(deg, sol["dQ_chem"] * rad, "C1", lw=1.4, label="chemical heat release")
-        a1.plot(deg, sol["dQ_wall"] * rad, "C0", lw=1.2, label="wall heat loss")
+        rad_per_deg = deg_to_rad(1.0)  # J/rad -> J/deg
+        a1.plot(deg, sol["dQ_chem"] * rad_per_deg, "C1", lw=1.4, label="chemical heat release")
+        a1.plot(deg, sol["dQ_wall"] * rad_per_deg, "C0", lw=1.2, label="wall heat loss")
         a1.set_ylabel("rate [J/deg]")
         a1.legend(fontsize=8)
         a2.plot(deg, sol["Q_chem"], "C1", lw=1.4, label="released")

@@ -34,6 +34,7 @@ from scipy.optimize import least_squares
 
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine.cylinder import burn
+from ptctrl.units import deg_to_rad, rad_to_deg
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -43,7 +44,6 @@ __all__ = ["HOMOTOPY_STEPS", "WiebeFit", "identify_wiebe", "synthetic_mfb"]
 #: Homotopy parameter sequence of the thesis (``Δς = 0.25``).
 HOMOTOPY_STEPS = (1.0, 0.75, 0.5, 0.25, 0.0)
 _NAMES = ("a", "m", "duration", "theta0")
-_DEG = math.pi / 180
 
 
 def synthetic_mfb(
@@ -51,8 +51,8 @@ def synthetic_mfb(
     *,
     a: float = 5.0,
     m: float = 2.0,
-    duration: float = 60 * _DEG,
-    theta0: float = -30 * _DEG,
+    duration: float = deg_to_rad(60),
+    theta0: float = deg_to_rad(-30),
     noise: float = 0.01,
     seed: int = 0,
 ) -> np.ndarray:
@@ -107,7 +107,7 @@ class WiebeFit:
         import matplotlib.pyplot as plt
 
         fig, ax = plt.subplots(figsize=(6.5, 4.2))
-        deg = np.degrees(self.theta)
+        deg = rad_to_deg(self.theta)
         ax.plot(deg, self.x_ref, ".", color="0.5", ms=3, label="reference (noisy)")
         if initial is not None:
             v0 = {**self.values, **initial}
@@ -117,7 +117,7 @@ class WiebeFit:
             ax.plot(deg, np.array(ca.DM(guess)).ravel(), "C1--", lw=1.2, label="initial guess")
         ax.plot(deg, self.curve(), "C0", lw=1.6, label="identified")
         v = self.values
-        dur = math.degrees(v["duration"])
+        dur = rad_to_deg(v["duration"])
         ax.set_title(f"Wiebe fit: a = {v['a']:.4f}, m = {v['m']:.4f}, Δθ = {dur:.2f}°")
         ax.set_xlabel("crank angle [deg ATDC]")
         ax.set_ylabel("mass fraction burned [-]")
@@ -208,9 +208,9 @@ def identify_wiebe(
         raise ParameterError("theta and x_ref must be 1-D of the same length (> parameters + 1)")
     if np.any(np.diff(theta) <= 0):
         raise ParameterError("theta must increase strictly")
-    base = {"a": 5.0, "m": 2.0, "duration": 60 * _DEG, "theta0": float(theta[0])}
+    base = {"a": 5.0, "m": 2.0, "duration": deg_to_rad(60), "theta0": float(theta[0])}
     base |= dict(fixed or {})
-    start = {"a": 1.0, "m": 1.0, "duration": 60 * _DEG}
+    start = {"a": 1.0, "m": 1.0, "duration": deg_to_rad(60)}
     start["theta0"] = (
         float(theta[np.argmax(x_ref > 0.01)]) if np.any(x_ref > 0.01) else base["theta0"]
     )
@@ -218,7 +218,7 @@ def identify_wiebe(
     idx = [_NAMES.index(n) for n in ident]
     model = _Model(theta, x_ref, homotopy_gain)
     lower = np.array(
-        [{"a": 1e-3, "m": -0.9, "duration": 1 * _DEG, "theta0": -math.pi}[n] for n in ident]
+        [{"a": 1e-3, "m": -0.9, "duration": deg_to_rad(1), "theta0": -math.pi}[n] for n in ident]
     )
     upper = np.array(
         [{"a": 50.0, "m": 20.0, "duration": math.pi, "theta0": math.pi}[n] for n in ident]

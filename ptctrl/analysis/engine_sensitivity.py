@@ -32,6 +32,7 @@ from ptctrl.plant.engine.cylinder.closed_cycle import (
     CycleConditions,
     CylinderGeometry,
 )
+from ptctrl.units import rad_to_deg
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -75,7 +76,7 @@ class GeometrySensitivity:
         4.50/4.51, 4.53/4.54, 4.56/4.57, 4.59/4.60), AD lines and FD markers."""
         import matplotlib.pyplot as plt
 
-        deg = np.degrees(self.theta)
+        deg = rad_to_deg(self.theta)
         figs = {}
         for out in OUTPUTS:
             fig, axes = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
@@ -97,7 +98,7 @@ class GeometrySensitivity:
         (the perturbation plots 4.52, 4.55, 4.58, 4.61)."""
         import matplotlib.pyplot as plt
 
-        deg = np.degrees(self.theta)
+        deg = rad_to_deg(self.theta)
         fig, axes = plt.subplots(2, 2, figsize=(9, 6))
         g = {"bore": self.geometry.bore, "stroke": self.geometry.stroke}
         for ax, out in zip(axes.ravel(), OUTPUTS, strict=True):

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ptctrl.units import rad_s_to_rpm
+
 __all__ = ["GearRipple", "RippleTable", "order_amplitude", "ripple_by_gear"]
 
 FIRING_ORDER = 2  # firings per crank revolution of a four-stroke four-cylinder engine
@@ -172,7 +174,7 @@ def ripple_by_gear(
                 GearRipple(
                     gear=g,
                     windows=len(windows),
-                    engine_rpm=float(w[:, 0].mean() * 30 / math.pi),
+                    engine_rpm=float(rad_s_to_rpm(w[:, 0].mean())),
                     pump_order2=float(w[:, 1].mean()),
                     turbine_order2=float(w[:, 2].mean()),
                     pump_peak_to_peak=float(w[:, 3].mean()),

@@ -21,6 +21,7 @@ from ptctrl.analysis.driveline_modes import (
     DrivelineCase,
 )
 from ptctrl.reports.html import HtmlPage
+from ptctrl.units import rad_s_to_rpm, rad_to_deg
 
 __all__ = ["driveability_text", "write_driveline_report"]
 
@@ -139,7 +140,7 @@ def _summary_rows(analysis: DrivelineAnalysis) -> list[list[object]]:
                 f"{case.gear}",
                 case.lockup,
                 f"{case.speed_kmh:g}",
-                f"{case.operating_point['engine.w'] * 30 / math.pi:.0f}",
+                f"{rad_s_to_rpm(case.operating_point['engine.w']):.0f}",
                 case.operating_point.modes["converter.stator"],
                 _fmt(s.frequency_hz if s else None, ".2f"),
                 _fmt(s.damping_ratio if s else None, ".3f"),
@@ -197,7 +198,7 @@ def _point_rows(analysis: DrivelineAnalysis) -> list[list[object]]:
                 f"{s['engine_speed_rpm']:.0f}",
                 f"{s['engine_torque_Nm']:.1f}",
                 f"{s['throttle']:.4f}",
-                f"{s['spark_advance_rad'] * 180 / math.pi:.1f}",
+                f"{rad_to_deg(s['spark_advance_rad']):.1f}",
                 f"{s['intake_pressure_Pa'] / 1e3:.1f}",
                 f"{s['speed_ratio']:.3f}",
                 f"{s['stator_speed_rad_s']:.1f}",

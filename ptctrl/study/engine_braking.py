@@ -8,6 +8,7 @@ import numpy as np
 from ptctrl.controllers import PedalProfile
 from ptctrl.powertrain.scenarios import run_profile
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
 __all__ = ["RELEASE_AT", "STUDY", "engine_braking_comparison"]
 
@@ -38,8 +39,8 @@ def _run(ctx: StudyContext) -> StudyOutput:
     ax[0].axhline(0.0, color="k", lw=0.6)
     ax[0].set_ylabel("converter flow [L/s]")
     for res, label in ((gear_res, "engine braking (in gear)"), (neutral_res, "neutral")):
-        ax[1].plot(res.t, res["engine.w"] * 30 / np.pi, label=label)
-        ax[2].plot(res.t, res["vehicle.v"] * 3.6, label=label)
+        ax[1].plot(res.t, rad_s_to_rpm(res["engine.w"]), label=label)
+        ax[2].plot(res.t, m_s_to_kmh(res["vehicle.v"]), label=label)
     ax[1].set_ylabel("engine [rpm]")
     ax[2].set_ylabel("speed [km/h]")
     ax[2].set_xlabel("time [s]")
@@ -52,10 +53,10 @@ def _run(ctx: StudyContext) -> StudyOutput:
     coast = gear_res.t > RELEASE_AT + 1.0
     summary = {
         "min_flow_during_coast_m3_s": float(np.min(gear_res["converter.Q"][coast])),
-        "speed_end_in_gear_kmh": float(gear_res["vehicle.v"][-1] * 3.6),
-        "speed_end_neutral_kmh": float(neutral_res["vehicle.v"][-1] * 3.6),
-        "engine_rpm_end_in_gear": float(gear_res["engine.w"][-1] * 30 / np.pi),
-        "engine_rpm_end_neutral": float(neutral_res["engine.w"][-1] * 30 / np.pi),
+        "speed_end_in_gear_kmh": float(m_s_to_kmh(gear_res["vehicle.v"][-1])),
+        "speed_end_neutral_kmh": float(m_s_to_kmh(neutral_res["vehicle.v"][-1])),
+        "engine_rpm_end_in_gear": float(rad_s_to_rpm(gear_res["engine.w"][-1])),
+        "engine_rpm_end_neutral": float(rad_s_to_rpm(neutral_res["engine.w"][-1])),
     }
     files.append(ctx.save_json(summary, "summary.json"))
     ctx.progress(f"engine braking: flow down to {summary['min_flow_during_coast_m3_s']:.4f} m³/s")

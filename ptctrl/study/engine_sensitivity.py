@@ -19,6 +19,7 @@ import pandas as pd
 
 from ptctrl.analysis.engine_sensitivity import OUTPUTS, PARAMETERS, geometry_sensitivity
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import rad_to_deg
 
 __all__ = ["STUDY", "run"]
 
@@ -28,7 +29,7 @@ def run(context: StudyContext) -> StudyOutput:
     res = geometry_sensitivity(points=120 if context.quick else 480)
     files = [context.save_figure(fig, f"{name}.png") for name, fig in res.plot().items()]
     files.append(context.save_figure(res.variations_plot(), "variations.png"))
-    cols = {"theta_deg": np.degrees(res.theta)}
+    cols = {"theta_deg": rad_to_deg(res.theta)}
     for out in OUTPUTS:
         cols[out] = res.nominal[out]
         for par in PARAMETERS:
@@ -48,7 +49,7 @@ def run(context: StudyContext) -> StudyOutput:
         "reproduces": STUDY.reproduces,
         "max_relative_error": errors,
         "peak_sensitivity": peak,
-        "window_end_deg": float(np.degrees(res.theta[-1])),
+        "window_end_deg": float(rad_to_deg(res.theta[-1])),
     }
     files.append(context.save_json(summary, "summary.json"))
     return StudyOutput(files=tuple(files), summary=summary)

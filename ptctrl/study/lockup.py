@@ -17,6 +17,7 @@ import numpy as np
 from ptctrl.controllers import PedalProfile
 from ptctrl.powertrain.scenarios import ramp, run_profile
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import m_s_to_kmh
 
 __all__ = ["STUDY", "lockup_comparison"]
 
@@ -39,7 +40,7 @@ def _run(ctx: StudyContext) -> StudyOutput:
     open_res, locked_res = lockup_comparison(t_final, ctx.params)
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     for res, label in ((open_res, "converter open"), (locked_res, "lock-up engaged")):
-        ax[0].plot(res.t, res["vehicle.v"] * 3.6, label=label)
+        ax[0].plot(res.t, m_s_to_kmh(res["vehicle.v"]), label=label)
         ax[1].plot(res.t, res["vehicle.a"], label=label)
     ax[0].set_ylabel("speed [km/h]")
     ax[1].set_ylabel("acceleration [m/s²]")
@@ -53,9 +54,11 @@ def _run(ctx: StudyContext) -> StudyOutput:
     window = (locked_res.t > ENGAGE_AT) & (locked_res.t < ENGAGE_AT + 2.0)
     before = (locked_res.t > ENGAGE_AT - 2.0) & (locked_res.t < ENGAGE_AT)
     summary = {
-        "speed_end_open_kmh": float(open_res["vehicle.v"][-1] * 3.6),
-        "speed_end_locked_kmh": float(locked_res["vehicle.v"][-1] * 3.6),
-        "velocity_gain_kmh": float((locked_res["vehicle.v"][-1] - open_res["vehicle.v"][-1]) * 3.6),
+        "speed_end_open_kmh": float(m_s_to_kmh(open_res["vehicle.v"][-1])),
+        "speed_end_locked_kmh": float(m_s_to_kmh(locked_res["vehicle.v"][-1])),
+        "velocity_gain_kmh": float(
+            m_s_to_kmh(locked_res["vehicle.v"][-1] - open_res["vehicle.v"][-1])
+        ),
         "acceleration_peak_at_engagement_m_s2": float(np.max(locked_res["vehicle.a"][window])),
         "acceleration_before_engagement_m_s2": float(np.mean(locked_res["vehicle.a"][before])),
     }

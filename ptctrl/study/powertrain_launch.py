@@ -8,13 +8,14 @@ import numpy as np
 from ptctrl.controllers import PedalProfile
 from ptctrl.powertrain.scenarios import run_profile
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
 __all__ = ["STUDY", "launch_summary"]
 
 
 def launch_summary(res) -> dict[str, float]:  # type: ignore[no-untyped-def]
     """Key figures of a launch: 0–100 km/h time, top speed, shifts, fuel."""
-    t, v = res.t, res["vehicle.v"] * 3.6
+    t, v = res.t, m_s_to_kmh(res["vehicle.v"])
     reached = np.where(v >= 100.0)[0]
     fuel = float(
         np.sum(0.5 * (res["engine.fuel_rate"][1:] + res["engine.fuel_rate"][:-1]) * np.diff(t))
@@ -22,7 +23,7 @@ def launch_summary(res) -> dict[str, float]:  # type: ignore[no-untyped-def]
     return {
         "time_0_100_kmh_s": float(t[reached[0]]) if reached.size else float("nan"),
         "speed_end_kmh": float(v[-1]),
-        "max_engine_rpm": float(np.max(res["engine.w"]) * 30 / np.pi),
+        "max_engine_rpm": float(rad_s_to_rpm(np.max(res["engine.w"]))),
         "shifts": sum(1 for e in res.events if e.path == "gearbox.gear"),
         "fuel_g": fuel * 1e3,
         "energy_balance_residual": res.energy_balance().residual,
@@ -34,12 +35,12 @@ def _run(ctx: StudyContext) -> StudyOutput:
     run = run_profile(PedalProfile(throttle=lambda t: 1.0), t_final, params=ctx.params)
     res = run.result
     fig, ax = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
-    ax[0].plot(res.t, res["vehicle.v"] * 3.6)
+    ax[0].plot(res.t, m_s_to_kmh(res["vehicle.v"]))
     ax[0].set_ylabel("speed [km/h]")
     ax[1].plot(res.t, res["vehicle.a"])
     ax[1].set_ylabel("acceleration [m/s²]")
-    ax[2].plot(res.t, res["engine.w"] * 30 / np.pi, label="engine / pump")
-    ax[2].plot(res.t, res["converter.w_t"] * 30 / np.pi, label="turbine")
+    ax[2].plot(res.t, rad_s_to_rpm(res["engine.w"]), label="engine / pump")
+    ax[2].plot(res.t, rad_s_to_rpm(res["converter.w_t"]), label="turbine")
     ax[2].set_ylabel("speed [rpm]")
     ax[2].legend()
     ax[3].step(res.t, res.mode("gearbox.gear"), where="post")

@@ -17,8 +17,6 @@ Outputs: ``fig4_49_synthetic.png``, ``fig4_49_thesis_values.png``, ``fig4_49_bli
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 
@@ -30,15 +28,16 @@ from ptctrl.plant.engine.cylinder.closed_cycle import (
     CylinderGeometry,
 )
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import deg_to_rad, rad_to_deg
 
 __all__ = ["STUDY", "run"]
 
-_SOC = math.radians(-30.0)
+_SOC = deg_to_rad(-30.0)
 
 
 def run(context: StudyContext) -> StudyOutput:
     """Fit the three curves with and without homotopy and write the figures."""
-    theta = np.radians(np.linspace(-30.0, 60.0, 61 if context.quick else 181))
+    theta = deg_to_rad(np.linspace(-30.0, 60.0, 61 if context.quick else 181))
     start = {"a": 1.0, "m": 1.0}
     cases = {
         "synthetic": {"a": 5.0, "m": 2.0},
@@ -75,11 +74,11 @@ def run(context: StudyContext) -> StudyOutput:
     )
     keep = np.concatenate([[True], np.diff(sol.theta) > 0])
     th_bk, x_bk = sol.theta[keep], sol["x_b"][keep]
-    grid = np.radians(np.linspace(-30.0, 40.0, 71))
+    grid = deg_to_rad(np.linspace(-30.0, 40.0, 71))
     x = np.interp(grid, th_bk, x_bk)
     # the Blizard-Keck burn ends in a slow tail, so a Wiebe law with a fixed duration fits
     # it poorly; with the standard a = 5 the fit gives its equivalent Wiebe duration and m
-    bk_start = {"m": 1.0, "duration": math.radians(60.0)}
+    bk_start = {"m": 1.0, "duration": deg_to_rad(60.0)}
     fit = identify_wiebe(
         grid,
         x,
@@ -96,11 +95,11 @@ def run(context: StudyContext) -> StudyOutput:
             "a": fit.values["a"],
             "m": fit.values["m"],
             "rms": fit.rms,
-            "duration_deg": math.degrees(duration),
+            "duration_deg": rad_to_deg(duration),
         }
     )
     files.append(context.save_figure(fit.plot(initial=bk_start), "fig4_49_blizard_keck.png"))
-    m, d = fit.values["m"], math.degrees(duration)
+    m, d = fit.values["m"], rad_to_deg(duration)
     context.progress(
         f"Blizard-Keck burn: a = 5, m = {m:.3f}, duration {d:.1f} deg, rms {fit.rms:.4f}"
     )

@@ -17,6 +17,7 @@ from ptctrl.analysis.driveline_modes.plant import parameter_values
 from ptctrl.errors import OperatingPointError, PtctrlError
 from ptctrl.linearize.operating_point import OperatingPoint, TrimProblem
 from ptctrl.plant import Plant
+from ptctrl.units import kmh_to_m_s
 
 # held with the speed: they integrate it, so they are not steady at cruise
 _HELD_STATES = ("vehicle.s", "vehicle.h")
@@ -138,7 +139,7 @@ def cruise_operating_point(
         raise PtctrlError(f"cruise speed must be positive, got {speed_kmh} km/h")
     v = parameter_values(plant, params)
     p = plant.parameter_vector(params)
-    speed = speed_kmh / 3.6
+    speed = kmh_to_m_s(speed_kmh)
     reasons = []
     for stator in ("free", "locked"):
         modes = cruise_modes(gear, lockup, stator)

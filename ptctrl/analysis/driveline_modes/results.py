@@ -20,6 +20,7 @@ from ptctrl.errors import PtctrlError
 from ptctrl.linearize.frequency import FrequencyResponse
 from ptctrl.linearize.linear_model import LinearModel
 from ptctrl.linearize.operating_point import OperatingPoint
+from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -189,13 +190,13 @@ class DrivelineCase:
         op = self.operating_point
         w_p, w_t = op["converter.pump.w"], op["converter.turbine.w"]
         return {
-            "vehicle_speed_kmh": op["vehicle.v"] * 3.6,
-            "engine_speed_rpm": op["engine.w"] * 30.0 / np.pi,
+            "vehicle_speed_kmh": m_s_to_kmh(op["vehicle.v"]),
+            "engine_speed_rpm": rad_s_to_rpm(op["engine.w"]),
             "engine_torque_Nm": op["engine.torque_brake"],
             "throttle": op["engine.throttle"],
             "spark_advance_rad": op["engine.spark_advance"],
             "intake_pressure_Pa": op["engine.p_m"],
-            "turbine_speed_rpm": w_t * 30.0 / np.pi,
+            "turbine_speed_rpm": rad_s_to_rpm(w_t),
             "speed_ratio": w_t / w_p if w_p else float("nan"),
             "stator_speed_rad_s": op["converter.w_s"],
             "stator_torque_Nm": op["converter.tau_s"],
@@ -275,7 +276,7 @@ class DrivelineAnalysis:
                     "gear": gear,
                     "lockup": lockup,
                     "speed_kmh": case.speed_kmh,
-                    "engine_rpm": case.operating_point["engine.w"] * 30.0 / np.pi,
+                    "engine_rpm": rad_s_to_rpm(case.operating_point["engine.w"]),
                     "stator": case.operating_point.modes["converter.stator"],
                     "shuffle_hz": s.frequency_hz if s else float("nan"),
                     "shuffle_zeta": s.damping_ratio if s else float("nan"),
