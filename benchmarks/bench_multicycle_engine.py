@@ -33,16 +33,17 @@ import numpy as np
 from run import Figure
 
 from ptctrl.plant.engine.cylinder.burned_kinetics import kinetics_available
-from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine, DynoLoad
+from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine
+from ptctrl.plant.library.dynamometer import Dynamometer
 
 W_REF = 3000 * math.pi / 30
 SPARK = math.radians(26.3)  # MBT of the calibrated law at 3000 rpm
 
 
 def _run(engine: CycleResolvedEngine, t_final: float) -> tuple[object, float, float]:
-    engine.simulate(0.05, load=DynoLoad(w_ref=W_REF), spark_advance=SPARK)  # warm up
+    engine.simulate(0.05, load=Dynamometer(w_ref=W_REF), spark_advance=SPARK)  # warm up
     c0, w0 = time.process_time(), time.perf_counter()
-    res = engine.simulate(t_final, load=DynoLoad(w_ref=W_REF), spark_advance=SPARK)
+    res = engine.simulate(t_final, load=Dynamometer(w_ref=W_REF), spark_advance=SPARK)
     return res, time.perf_counter() - w0, time.process_time() - c0
 
 

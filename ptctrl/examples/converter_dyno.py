@@ -1,6 +1,8 @@
 """The torque-converter dynamometer test bench of thesis §3.1.2 (Figs. 3.6–3.12).
 
-Two PMDC dynamometers with ideal current drives hold the converter between them::
+Two PMDC dynamometers with ideal current drives (:data:`DYNAMOMETER`, the machine of
+:class:`~ptctrl.plant.library.dynamometer.Dynamometer` with a 0.1 kg·m² armature) hold
+the converter between them::
 
     pump_dyno ─ pump_torque (sensor) ─ converter.pump
     converter.turbine ─ turbine_torque (sensor) ─ turbine_dyno
@@ -37,11 +39,12 @@ from dataclasses import dataclass, field
 from ptctrl.examples.rigs import Example
 from ptctrl.plant import Plant, PlantBuilder
 from ptctrl.plant.converter import TorqueConverter
-from ptctrl.plant.library import PID, PMDCMotor, SpeedSensor, Switch, TorqueSensor
+from ptctrl.plant.library import PID, Dynamometer, SpeedSensor, Switch, TorqueSensor
 from ptctrl.sim import SimulationResult, SolverOptions, simulate
 
 __all__ = [
     "DEFAULT_PARAMS",
+    "DYNAMOMETER",
     "PUMP_TORQUE_REF",
     "TURBINE_SPEED_REF",
     "TURBINE_TORQUE_REF",
@@ -50,17 +53,14 @@ __all__ = [
     "converter_dynamometer",
 ]
 
+#: The machine of both dynamometers: a 1 N·m/A machine with a stiff current drive. The
+#: bench drives it through its own loops (torque PIDs, the switched speed PI below), so
+#: only the machine's numbers of the record are used.
+DYNAMOMETER = Dynamometer(J=0.1)
 #: Parameters of the bench (the converter keeps its Table 3.1 defaults).
 DEFAULT_PARAMS: dict[str, float] = {
-    # dynamometers: a 1 N·m/A machine with a stiff current drive
-    "pump_dyno.J": 0.1,
-    "pump_dyno.k": 1.0,
-    "pump_dyno.R": 0.05,
-    "pump_dyno.d": 0.005,
-    "turbine_dyno.J": 0.1,
-    "turbine_dyno.k": 1.0,
-    "turbine_dyno.R": 0.05,
-    "turbine_dyno.d": 0.005,
+    **DYNAMOMETER.machine_parameters("pump_dyno"),
+    **DYNAMOMETER.machine_parameters("turbine_dyno"),
     # pump torque loop: the thesis's gains
     "pump_pid.kp": 1.0,
     "pump_pid.ki": 100.0,
@@ -119,11 +119,11 @@ def build_bench() -> Plant:
     the three controllers. Inputs: :data:`PUMP_TORQUE_REF`, :data:`TURBINE_TORQUE_REF`,
     :data:`TURBINE_SPEED_REF`."""
     b = PlantBuilder()
-    pump_dyno = b.add(PMDCMotor("pump_dyno", drive="current"))
+    pump_dyno = b.add(DYNAMOMETER.machine("pump_dyno"))
     pump_torque = b.add(TorqueSensor("pump_torque"))
     tc = b.add(TorqueConverter("converter", variant="hybrid"))
     turbine_torque = b.add(TorqueSensor("turbine_torque"))
-    turbine_dyno = b.add(PMDCMotor("turbine_dyno", drive="current"))
+    turbine_dyno = b.add(DYNAMOMETER.machine("turbine_dyno"))
     turbine_speed = b.add(SpeedSensor("turbine_speed"))
     pump_pid = b.add(PID("pump_pid", input_unit="N*m", output_unit="A"))
     torque_pid = b.add(PID("torque_pid", input_unit="N*m", output_unit="A", switchable=True))

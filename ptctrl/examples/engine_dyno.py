@@ -5,13 +5,15 @@ The bench of Figs. 4.12, 4.17 and 4.27–4.30::
     engine (MultiCycleEngine) ─ shaft (torque sensor) ─ dyno (PMDC, current drive)
                               └ speed (sensor) → speed_pid → dyno.i_cmd
 
-The PID acts on the speed error ``e = n_ref − n`` in rad/s with the thesis's structure
-``i = K_P(e + (1/t_I)∫e + t_D ė)`` (eq. 4.46) and gains ``K_P = 50 A/(rad/s)``,
-``t_I = 1 s``, ``t_D = 5 s`` (so ``kp = 50``, ``ki = 50``, ``kd = 250``) through a
-derivative filter of 50 ms; the machine's torque ``k·i`` (4.48) with ``k = 1 N·m/A``
-and armature inertia and damping (4.47). The derivative term acts below the filter
-frequency as a large virtual inertia, which is what keeps the speed within a fraction of
-an rpm against the engine's firing pulses.
+The dynamometer is :class:`~ptctrl.plant.library.dynamometer.Dynamometer` with its
+defaults (:data:`DYNAMOMETER`): the PID acts on the speed error ``e = n_ref − n`` in rad/s
+with the thesis's structure ``i = K_P(e + (1/t_I)∫e + t_D ė)`` (eq. 4.46) and gains
+``K_P = 50 A/(rad/s)``, ``t_I = 1 s``, ``t_D = 5 s`` (so ``kp = 50``, ``ki = 50``,
+``kd = 250``) through a derivative filter of 50 ms; the machine's torque ``k·i`` (4.48)
+with ``k = 1 N·m/A`` and armature inertia and damping (4.47). The derivative term acts
+below the filter frequency as a large virtual inertia, which is what keeps the speed within
+a fraction of an rpm against the engine's firing pulses. The fast path's load is the same
+record, built from the bench's parameter values.
 
 The start is bumpless: a short run of the fast path
 (:class:`~ptctrl.plant.engine.cylinder.cycle_sim.CycleResolvedEngine`) at the same
@@ -31,12 +33,13 @@ import numpy as np
 from ptctrl.examples.rigs import Example
 from ptctrl.plant import Plant, PlantBuilder
 from ptctrl.plant.engine.multicycle import MultiCycleEngine
-from ptctrl.plant.library import PID, PMDCMotor, SpeedSensor, TorqueSensor
+from ptctrl.plant.library import Dynamometer, TorqueSensor
 from ptctrl.sim import SimulationResult, SolverOptions, simulate
 from ptctrl.units import pa_to_bar, rpm_to_rad_s
 
 __all__ = [
     "DEFAULT_PARAMS",
+    "DYNAMOMETER",
     "EngineDynoExample",
     "build_engine_dyno",
     "dyno_summary",
@@ -44,17 +47,13 @@ __all__ = [
 ]
 
 _RPM = rpm_to_rad_s(1.0)  # rad/s per rpm: w_ref = rpm * _RPM
+#: The bench's dynamometer (thesis §4.1.7).
+DYNAMOMETER = Dynamometer()
 #: Dynamometer and controller parameters (the engine keeps its defaults, which are those
 #: of ``sedan_engine_multicycle.toml``).
 DEFAULT_PARAMS: dict[str, float] = {
-    "dyno.J": 0.05,
-    "dyno.k": 1.0,
-    "dyno.R": 0.05,
-    "dyno.d": 0.005,
-    "speed_pid.kp": 50.0,
-    "speed_pid.ki": 50.0 / 1.0,
-    "speed_pid.kd": 50.0 * 5.0,
-    "speed_pid.T_d": 0.05,
+    **DYNAMOMETER.machine_parameters("dyno"),
+    **DYNAMOMETER.controller_parameters("speed_pid"),
 }
 
 
@@ -99,14 +98,8 @@ def build_engine_dyno(*, w_start: float, emissions: bool = False, **engine: Any)
         )
     )
     shaft = b.add(TorqueSensor("shaft"))
-    dyno = b.add(PMDCMotor("dyno", drive="current", w_start=w_start))
-    speed = b.add(SpeedSensor("speed"))
-    pid = b.add(PID("speed_pid", input_unit="rad/s", output_unit="A"))
     b.connect(eng.flange, shaft.flange_a)
-    b.connect(shaft.flange_b, dyno.flange)
-    b.connect(eng.flange, speed.flange)
-    b.connect(speed.w, pid.measurement)
-    b.connect(pid.y, dyno.i_cmd)
+    DYNAMOMETER.add_speed_controlled(b, shaft.flange_b, eng.flange, w_start=w_start)
     return b.build()
 
 
@@ -137,7 +130,7 @@ def engine_dyno(
     options
         Solver settings (default rtol 1e-5, JIT-compiled).
     """
-    from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine, DynoLoad
+    from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine
 
     w_ref = rpm * _RPM
     values = {**DEFAULT_PARAMS, **dict(params or {})}
@@ -146,16 +139,7 @@ def engine_dyno(
     v = fast.values
     if spark_advance is None:
         spark_advance = v["spark_mbt_0"] + v["spark_mbt_w"] * w_ref
-    load = DynoLoad(
-        w_ref=w_ref,
-        kp=values["speed_pid.kp"],
-        ti=values["speed_pid.kp"] / values["speed_pid.ki"],
-        td=values["speed_pid.kd"] / values["speed_pid.kp"],
-        filter_time=values["speed_pid.T_d"],
-        k=values["dyno.k"],
-        J=values["dyno.J"],
-        d=values["dyno.d"],
-    )
+    load = Dynamometer.from_parameters(values, machine="dyno", controller="speed_pid", w_ref=w_ref)
     warm = fast.simulate(0.2, throttle=throttle, spark_advance=spark_advance, phi=phi, load=load)
     last = slice(-60 * 4, None)  # the last engine cycle
     current = float(np.mean(warm["torque_load"][last]) + load.d * w_ref) / load.k

@@ -28,7 +28,8 @@ import pandas as pd
 
 from ptctrl.plant.engine.cylinder import crank, geometry
 from ptctrl.plant.engine.cylinder.burned_kinetics import kinetics_available
-from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine, DynoLoad
+from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine
+from ptctrl.plant.library.dynamometer import Dynamometer
 from ptctrl.study.base import Study, StudyContext, StudyOutput
 from ptctrl.units import pa_to_bar, rad_to_deg, rpm_to_rad_s
 
@@ -65,7 +66,7 @@ def wot_point(engine: CycleResolvedEngine, rpm: float, t_final: float) -> dict[s
     spark = v["spark_mbt_0"] + v["spark_mbt_w"] * w
     # a PI dynamometer: it only holds the speed (the derivative path of the thesis's gains
     # is too stiff for the explicit crank step of the fast path at low speed)
-    load = DynoLoad(w_ref=w, td=0.0)
+    load = Dynamometer(w_ref=w, td=0.0)
     res = engine.simulate(t_final, load=load, spark_advance=spark, w0=w)
     n_win = 4 * max(1, int(0.4 * res.meta["windows"] / 4))  # whole engine cycles
     last = slice(-60 * n_win, None)

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import math
 
-from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine, DynoLoad
+from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine
+from ptctrl.plant.library.dynamometer import Dynamometer
 from ptctrl.study.base import Study, StudyContext, StudyOutput
 from ptctrl.units import deg_to_rad, pa_to_bar, rad_to_deg, rpm_to_rad_s
 
@@ -39,7 +40,7 @@ def run(context: StudyContext) -> StudyOutput:
         return deg_to_rad(seq[min(int(t / cycle + 0.125), n - 1)])
 
     engine = CycleResolvedEngine(context.params)
-    res = engine.simulate(n * cycle - 1e-9, load=DynoLoad(w_ref=_W), spark_advance=spark)
+    res = engine.simulate(n * cycle - 1e-9, load=Dynamometer(w_ref=_W), spark_advance=spark)
     psi = rad_to_deg(res.pressure_angles())
     fig, ax = plt.subplots(figsize=(9, 4))
     rows = []

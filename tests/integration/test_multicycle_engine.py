@@ -19,9 +19,10 @@ from ptctrl.plant.engine.cylinder.closed_cycle import (
     CycleConditions,
     CylinderGeometry,
 )
-from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine, DynoLoad
+from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine
 from ptctrl.plant.engine.multicycle import MultiCycleEngine
 from ptctrl.plant.library import SpeedSource
+from ptctrl.plant.library.dynamometer import Dynamometer
 from ptctrl.sim import SolverOptions, simulate
 from ptctrl.study.base import StudyContext
 
@@ -34,7 +35,7 @@ REPO = Path(__file__).resolve().parents[2]
 def test_fast_path_dyno_holds_3000_rpm_wot_with_the_thesis_gains():
     # K_P = 50, t_I = 1 s, t_D = 5 s on the speed error in rad/s
     eng = CycleResolvedEngine(jit=False)
-    res = eng.simulate(0.4, load=DynoLoad(w_ref=W, kp=50.0, ti=1.0, td=5.0), spark_advance=0.46)
+    res = eng.simulate(0.4, load=Dynamometer(w_ref=W, kp=50.0, ti=1.0, td=5.0), spark_advance=0.46)
     late = res.t > 0.15
     assert abs(np.mean(res["w"][late]) - W) * 30 / math.pi < 1.0
 
@@ -98,7 +99,7 @@ def test_component_and_fast_path_agree_on_the_dyno():
     info = dyno_summary(ex, res, t_settle=0.1)
     fast = CycleResolvedEngine(jit=False)
     spark = ex.inputs["engine.spark_advance"]
-    f = fast.simulate(0.3, load=DynoLoad(w_ref=W, filter_time=0.05), spark_advance=spark)
+    f = fast.simulate(0.3, load=Dynamometer(w_ref=W, filter_time=0.05), spark_advance=spark)
     tau = np.mean(f["torque_brake"][f.t > 0.1])
     assert info["shaft_torque_mean_Nm"] == pytest.approx(tau, rel=0.01)
 

@@ -7,7 +7,8 @@ import pytest
 
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine.cylinder import geometry
-from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine, DynoLoad
+from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine
+from ptctrl.plant.library.dynamometer import Dynamometer
 
 W_REF = 3000 * math.pi / 30
 
@@ -15,7 +16,7 @@ W_REF = 3000 * math.pi / 30
 @pytest.fixture(scope="module")
 def run():
     eng = CycleResolvedEngine(jit=False)
-    return eng, eng.simulate(0.3, load=DynoLoad(w_ref=W_REF), spark_advance=math.radians(25))
+    return eng, eng.simulate(0.3, load=Dynamometer(w_ref=W_REF), spark_advance=math.radians(25))
 
 
 def test_dyno_holds_the_speed_and_cycles_follow_the_firing_order(run):

@@ -39,32 +39,14 @@ from ptctrl.errors import ParameterError
 from ptctrl.plant.engine import gas
 from ptctrl.plant.engine.cylinder import crank_window, geometry, thermo
 from ptctrl.plant.engine.cylinder.closed_cycle import SCALES, ClosedCycleModel
+from ptctrl.plant.library.dynamometer import Dynamometer
 from ptctrl.units import deg_to_rad, rad_s_to_rpm, rpm_to_rad_s
 
-__all__ = ["CycleRecord", "CycleResolvedEngine", "DynoLoad", "MultiCycleResult"]
+__all__ = ["CycleRecord", "CycleResolvedEngine", "MultiCycleResult"]
 
 _ORDER = (1, 2, 4, 3)
 _SPARK_ADVANCE = deg_to_rad(25)  # default of simulate()
 Signal = float | Callable[[float], float]
-
-
-@dataclass(frozen=True)
-class DynoLoad:
-    """PMDC dynamometer with a PID on speed (thesis §4.1.7, eqs. 4.46–4.48).
-
-    ``i = K_P(e + ∫e/t_I + t_D ė_f)``, ``e = w_ref − w`` [rad/s], ``ė_f`` through a
-    first-order filter ``T_f``; shaft torque of the machine ``k·i − d·w``; armature
-    inertia ``J`` rigidly on the crank.
-    """
-
-    w_ref: float = rpm_to_rad_s(3000)
-    kp: float = 50.0
-    ti: float = 1.0
-    td: float = 5.0
-    filter_time: float = 0.05
-    k: float = 1.0
-    J: float = 0.05
-    d: float = 0.005
 
 
 @dataclass(frozen=True)
@@ -374,7 +356,7 @@ class CycleResolvedEngine:
         spark_advance: Signal = _SPARK_ADVANCE,
         phi: Signal = 1.0,
         egr_area: Signal = 0.0,
-        load: DynoLoad | None = None,
+        load: Dynamometer | None = None,
         w0: float | None = None,
         p_m0: float = 0.95e5,
         T_m0: float = 300.0,
@@ -391,7 +373,8 @@ class CycleResolvedEngine:
             Inputs as for the plant component (1, rad, 1, m²): numbers or functions of
             time, sampled at each window start (spark and Φ are latched per cycle anyway).
         load
-            A :class:`DynoLoad` (default: one holding ``w0``); ``None`` keeps the crank at
+            The dynamometer holding the crank, a
+            :class:`~ptctrl.plant.library.dynamometer.Dynamometer`; ``None`` keeps the crank at
             ``w0`` (constant speed, no crank dynamics).
         w0, p_m0, T_m0, p_exh0, x_egr0
             Initial speed [rad/s] (default the dyno reference or 3000 rpm) and manifold
