@@ -24,14 +24,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ptctrl.plant.engine.cylinder.burned_kinetics import kinetics_available
-from ptctrl.plant.engine.cylinder.closed_cycle import (
+from ptctrl.plant.engine.cylinder.closed_cycle import ClosedCycleModel
+from ptctrl.plant.engine.cylinder.conditions import (
     BlizardKeckLaw,
-    ClosedCycleModel,
-    ClosedCycleSolution,
     CycleConditions,
     CylinderGeometry,
     WiebeLaw,
 )
+from ptctrl.plant.engine.cylinder.solution import ClosedCycleSolution
 from ptctrl.units import deg_to_rad, rad_to_deg
 
 if TYPE_CHECKING:

@@ -26,9 +26,9 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from ptctrl.plant.engine.cylinder.closed_cycle import (
+from ptctrl.plant.engine.cylinder.closed_cycle import ClosedCycleModel
+from ptctrl.plant.engine.cylinder.conditions import (
     BlizardKeckLaw,
-    ClosedCycleModel,
     CycleConditions,
     CylinderGeometry,
 )

@@ -21,9 +21,9 @@ import numpy as np
 import pandas as pd
 
 from ptctrl.analysis.engine_identification import identify_wiebe, synthetic_mfb
-from ptctrl.plant.engine.cylinder.closed_cycle import (
+from ptctrl.plant.engine.cylinder.closed_cycle import ClosedCycleModel
+from ptctrl.plant.engine.cylinder.conditions import (
     BlizardKeckLaw,
-    ClosedCycleModel,
     CycleConditions,
     CylinderGeometry,
 )

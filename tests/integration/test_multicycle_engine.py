@@ -14,11 +14,8 @@ import pytest
 
 from ptctrl.plant import PlantBuilder
 from ptctrl.plant.engine.cylinder import thermo
-from ptctrl.plant.engine.cylinder.closed_cycle import (
-    ClosedCycleModel,
-    CycleConditions,
-    CylinderGeometry,
-)
+from ptctrl.plant.engine.cylinder.closed_cycle import ClosedCycleModel
+from ptctrl.plant.engine.cylinder.conditions import CycleConditions, CylinderGeometry
 from ptctrl.plant.engine.cylinder.cycle_sim import CycleResolvedEngine
 from ptctrl.plant.engine.multicycle import MultiCycleEngine
 from ptctrl.plant.library import SpeedSource

@@ -9,9 +9,9 @@ import pytest
 from ptctrl.analysis.engine_cycle import engine_cycle
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine.cylinder import thermo
-from ptctrl.plant.engine.cylinder.closed_cycle import (
+from ptctrl.plant.engine.cylinder.closed_cycle import ClosedCycleModel
+from ptctrl.plant.engine.cylinder.conditions import (
     BlizardKeckLaw,
-    ClosedCycleModel,
     CycleConditions,
     CylinderGeometry,
 )

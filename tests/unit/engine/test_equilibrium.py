@@ -16,7 +16,6 @@ import pytest
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine.emissions import equilibrium, thermo_data
 from ptctrl.plant.engine.emissions.equilibrium import (
-    SPECIES,
     build_equilibrium_function,
     equilibrium_composition,
     equilibrium_constants,
@@ -25,6 +24,7 @@ from ptctrl.plant.engine.emissions.equilibrium import (
     equilibrium_mole_fractions,
     equilibrium_mole_fractions_implicit,
 )
+from ptctrl.plant.engine.emissions.thermo_data import SPECIES
 
 P_ATM = 101325.0
 R = 8.314462618

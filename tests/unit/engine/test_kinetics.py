@@ -15,11 +15,11 @@ import pytest
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine.emissions import kinetics, thermo_data
 from ptctrl.plant.engine.emissions.equilibrium import (
-    SPECIES,
     build_equilibrium_function,
     equilibrium_composition,
     equilibrium_dict,
 )
+from ptctrl.plant.engine.emissions.thermo_data import SPECIES
 
 R = 8.314462618  # J/(mol K)
 IDX = {s: i for i, s in enumerate(SPECIES)}

@@ -47,7 +47,6 @@ from ptctrl.errors import ParameterError
 from ptctrl.plant.engine import gas as mv_gas
 from ptctrl.plant.engine.cylinder import burn, burned_kinetics, geometry, solution, thermo
 from ptctrl.plant.engine.cylinder.conditions import (
-    BlizardKeckLaw,
     CycleConditions,
     CylinderGeometry,
     WiebeLaw,
@@ -56,16 +55,7 @@ from ptctrl.plant.engine.cylinder.rk4 import rk4_phase
 from ptctrl.plant.engine.cylinder.solution import ClosedCycleSolution
 from ptctrl.units import deg_to_rad, rpm_to_rad_s
 
-__all__ = [
-    "PHASES",
-    "SCALES",
-    "BlizardKeckLaw",
-    "ClosedCycleModel",
-    "ClosedCycleSolution",
-    "CycleConditions",
-    "CylinderGeometry",
-    "WiebeLaw",
-]
+__all__ = ["PHASES", "SCALES", "ClosedCycleModel"]
 
 PHASES = ("compression", "combustion", "expansion")
 _P_S, _T_S, _E_S = 1e5, 1e3, 1e2  # state scales: bar, 1000 K, 100 J

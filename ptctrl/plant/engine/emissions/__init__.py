@@ -15,7 +15,6 @@ Units are SI (K, Pa, m³, mol, s) except concentrations [mol/cm³] and g/kWh.
 """
 
 from ptctrl.plant.engine.emissions.equilibrium import (
-    SPECIES,
     EquilibriumError,
     build_equilibrium_function,
     concentrations,
@@ -40,6 +39,7 @@ from ptctrl.plant.engine.emissions.kinetics import (
     no_rate_from_equilibrium,
     specific_emission,
 )
+from ptctrl.plant.engine.emissions.thermo_data import SPECIES
 
 __all__ = [
     "SPECIES",

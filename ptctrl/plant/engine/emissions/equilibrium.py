@@ -91,7 +91,6 @@ __all__ = [
     "PHI_RANGE",
     "REACTIONS",
     "RESIDUAL_TOLERANCE",
-    "SPECIES",
     "T_RANGE",
     "WRAPPER_NEWTON_STEPS",
     "EquilibriumError",
