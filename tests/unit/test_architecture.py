@@ -22,7 +22,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[2] / "ptctrl"
 
 #: Base modules: below the plant, importable from anywhere.
-BASE = frozenset({"", "errors", "units", "cache", "cycles", "data"})
+BASE = frozenset({"", "errors", "units", "cache", "progress", "cycles", "data"})
 
 #: Which units (the first name under ``ptctrl.``) each unit may import, besides itself.
 #: Read bottom-up, this is the README's architecture table.
@@ -30,7 +30,8 @@ ALLOWED: dict[str, frozenset[str]] = {
     "": frozenset(),  # ptctrl/__init__.py: the version only
     "errors": frozenset(),
     "units": frozenset({"errors"}),
-    "cache": frozenset({"errors"}),
+    "cache": frozenset({"errors", "progress"}),
+    "progress": frozenset({"errors"}),
     "data": frozenset(),
     "cycles": frozenset({"errors", "units", "data"}),
     "plant": BASE,
