@@ -39,7 +39,20 @@ class SimulationError(PtctrlError):
 
 
 class OperatingPointError(PtctrlError):
-    """A trim did not converge; carries the residual and the best point found."""
+    """A trim did not converge; carries the residual and the best point found.
+
+    Raised as ``OperatingPointError(message)`` or ``OperatingPointError(message, point)``
+    with the best point found; it prints as the message alone (a sentence, not the tuple
+    of its arguments), and the point is :attr:`point` (also ``args[1]``).
+    """
+
+    @property
+    def point(self) -> object | None:
+        """The best operating point found, if the raiser gave one."""
+        return self.args[1] if len(self.args) > 1 else None
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
 
 
 class CycleError(PtctrlError):
