@@ -559,6 +559,14 @@ def _parse_value(item: object, decl: Parameter | None, at: str) -> tuple[float, 
             try:
                 si = convert_to_si(number, unit, decl.unit)
             except ValueError as exc:
+                if unit in UNIT_FACTORS:  # convertible, but to another quantity
+                    raise ParameterError(f"{at}: wrong dimension: {exc}") from None
+                if unit in _known_units():  # the SI unit of another quantity
+                    also = [u for u, (si_unit, _) in UNIT_FACTORS.items() if si_unit == decl.unit]
+                    raise ParameterError(
+                        f"{at}: unit '{unit}' has the wrong dimension: expected {decl.unit}"
+                        + (f" (or {', '.join(also)})" if also else "")
+                    ) from None
                 raise ParameterError(f"{at}: {exc}") from None
             return _finite_float(si, at), decl.unit
         if unit not in _known_units():
