@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ptctrl.errors import SimulationError
+from ptctrl.errors import ParameterError, SimulationError
 from ptctrl.plant.plant import Plant
 from ptctrl.sim.inputs import SignalLike, as_signal, input_vector
 from ptctrl.sim.options import SolverOptions
@@ -66,7 +66,15 @@ def simulate(
     ------
     SimulationError
         On missing or unknown inputs and on integration failure (with time, mode, state).
+    ParameterError
+        If ``params``, ``inputs``, ``x0`` or ``modes`` is not a mapping by path.
     """
+    for name, given in (("params", params), ("inputs", inputs), ("x0", x0), ("modes", modes)):
+        if given is not None and not isinstance(given, Mapping):
+            raise ParameterError(
+                f"simulate: {name} must be a mapping of path to value (e.g. a dict or a "
+                f"ParameterSet), not a {type(given).__name__}"
+            )
     inputs = dict(inputs or {})
     unknown = sorted(set(inputs) - set(plant.input_names))
     if unknown:
