@@ -7,12 +7,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from ptctrl.cycles import DriveCycle
 from ptctrl.evaluation.kpi import MpcKpis, closed_loop_kpis
 from ptctrl.evaluation.registry import ControllerContext, make_controller, plant_spec
 from ptctrl.sim import ClosedLoopResult, Controller, SolverOptions, simulate_closed_loop
+from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -42,10 +41,10 @@ class ClosedLoopRun:
         t = res.t
         fig, ax = plt.subplots(5, 1, sharex=True, figsize=(9, 11))
         ax[0].plot(self.cycle.time, self.cycle.speed_kmh, "k--", lw=1, label="cycle")
-        ax[0].plot(t, res["vehicle.v"] * 3.6, lw=1.2, label="vehicle")
+        ax[0].plot(t, [m_s_to_kmh(v) for v in res["vehicle.v"]], lw=1.2, label="vehicle")
         preds = [a.info["prediction"] for a in self.run.actions if "prediction" in a.info]
         for i, pr in enumerate(preds[:: max(1, len(preds) // 25)]):
-            ax[0].plot(pr["t"], np.array(pr["v"]) * 3.6, "r-", lw=0.6, alpha=0.6,
+            ax[0].plot(pr["t"], [m_s_to_kmh(v) for v in pr["v"]], "r-", lw=0.6, alpha=0.6,
                        label="MPC prediction" if i == 0 else None)  # fmt: skip
         ax[0].set_ylabel("speed [km/h]")
         ax[0].legend(loc="upper right")
@@ -55,7 +54,7 @@ class ClosedLoopRun:
         ax[2].plot(t, res["brake.command"], label="brake")
         ax[2].set_ylabel("pedal [1]")
         ax[2].legend(loc="upper right")
-        ax[3].plot(t, res["engine.w"] * 30 / np.pi)
+        ax[3].plot(t, [rad_s_to_rpm(w) for w in res["engine.w"]])
         ax[3].set_ylabel("engine [rpm]")
         ax[4].plot(t, res["engine.fuel_rate"] * 1e3)
         ax[4].set_ylabel("fuel [g/s]")

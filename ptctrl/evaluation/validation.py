@@ -14,8 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ptctrl.mpc.control_model import build_control_model, gear_parameters
 from ptctrl.evaluation.runner import ClosedLoopRun
+from ptctrl.mpc.control_model import build_control_model, gear_parameters
+from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
 __all__ = ["ModelError", "compare_with_plant"]
 
@@ -111,8 +112,8 @@ def compare_with_plant(
                 0.5 * dt * float(res["engine.fuel_rate"][j - 1] + res["engine.fuel_rate"][j])
             )
             if k in err:
-                ev = (float(y[4]) - res["vehicle.v"][j]) * 3.6
-                ew = (float(y[1]) - res["engine.w"][j]) * 30 / np.pi
+                ev = m_s_to_kmh(float(y[4]) - res["vehicle.v"][j])
+                ew = rad_s_to_rpm(float(y[1]) - res["engine.w"][j])
                 ef = 100 * (fuel_model - fuel_plant) / max(fuel_plant, 1e-9)
                 err[k].append((ev, ew, ef))
 

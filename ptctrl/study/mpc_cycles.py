@@ -31,6 +31,7 @@ import numpy as np
 from ptctrl.cycles import DriveCycle, load_cycle
 from ptctrl.errors import PtctrlError
 from ptctrl.study.base import Study, StudyContext, StudyOutput
+from ptctrl.units import rad_s_to_rpm
 
 __all__ = [
     "CONTROLLERS",
@@ -308,7 +309,7 @@ def plan_figure(plan: Any, cycle: DriveCycle) -> Any:
                        label="lock-up engaged")  # fmt: skip
     ax[1].set_ylabel("gear")
     ax[1].legend(loc="upper right")
-    ax[2].plot(plan.time, plan.engine_speed * 30 / np.pi)
+    ax[2].plot(plan.time, rad_s_to_rpm(plan.engine_speed))
     ax[2].set_ylabel("engine [rpm]")
     ax[2].set_xlabel("time [s]")
     for a in ax:

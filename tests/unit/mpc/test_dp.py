@@ -19,6 +19,7 @@ from ptctrl.mpc.dp import (
 )
 from ptctrl.mpc.lockup import LockupCommand
 from ptctrl.mpc.quasi_static import QuasiStaticPowertrain, cached_model
+from ptctrl.units import kmh_to_m_s, m_s_to_kmh, rpm_to_rad_s
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +96,7 @@ def test_dp_sequence_respects_engine_speed_limits(model):
             shifts = 1 if g != 1 else 0
             assert res.cost <= alt.sum() + shifts * res.settings.shift_penalty_g + 1e-9
     # and cheaper in fuel than the Table 3.3 schedule without lock-up
-    v = np.asarray(cycle.speed_at(res.time + 0.5)) * 3.6
+    v = m_s_to_kmh(np.asarray(cycle.speed_at(res.time + 0.5)))
     schedule = 1 + (v > 15) + (v > 30) + (v > 50)
     assert res.fuel_total_g < sequence_fuel(model, cycle, schedule, np.zeros(v.size, bool)).sum()
 
@@ -107,7 +108,7 @@ def test_quasi_static_idle_and_limits(model):
     # locked at a standstill: the engine would stall
     assert not bool(model.operating_points(0.0, 0.0, 1, True).feasible)
     # 130 km/h in second gear is beyond the limiter
-    assert not bool(model.operating_points(130 / 3.6, 0.0, 2, False).feasible)
+    assert not bool(model.operating_points(kmh_to_m_s(130), 0.0, 2, False).feasible)
     # fuel rises with the acceleration demand
     f = model.operating_points(15.0, np.array([0.0, 0.5, 1.0]), 3, True).fuel_rate
     assert np.all(np.diff(f) > 0)
@@ -127,7 +128,7 @@ def test_engine_map_matches_a_direct_trim(model):
     b.connect(e.flange, load.flange)
     plant = b.build()
     values = {k: v for k, v in default_parameters().items() if k in plant.parameter_names}
-    w, thr = 2000 * np.pi / 30, 0.15
+    w, thr = rpm_to_rad_s(2000), 0.15
     spark = 0.5
     for _ in range(4):
         op = find_operating_point(

@@ -9,13 +9,14 @@ import pytest
 
 from ptctrl.controllers import ShiftSchedule
 from ptctrl.errors import PtctrlError
-from ptctrl.mpc.control_model import build_control_model, gear_parameters
-from ptctrl.mpc.estimation import ExtendedKalmanFilter, FullStateFeedback
 from ptctrl.evaluation.goldens import compare
 from ptctrl.evaluation.kpi import percentiles_ms
 from ptctrl.evaluation.registry import CONTROLLERS, ControllerContext, make_controller
+from ptctrl.mpc.control_model import build_control_model, gear_parameters
+from ptctrl.mpc.estimation import ExtendedKalmanFilter, FullStateFeedback
 from ptctrl.mpc.throttle_mpc import predicted_gears
 from ptctrl.powertrain import default_parameters
+from ptctrl.units import kmh_to_m_s
 
 
 def test_ekf_recovers_unmeasured_states_from_speed_and_manifold_pressure():
@@ -54,7 +55,7 @@ def test_ekf_recovers_unmeasured_states_from_speed_and_manifold_pressure():
 
 
 def test_predicted_gears_follow_the_schedule_thresholds():
-    speeds = np.array([10, 14, 16, 20, 31, 40, 52, 45, 44]) / 3.6
+    speeds = kmh_to_m_s(np.array([10, 14, 16, 20, 31, 40, 52, 45, 44]))
     gears = predicted_gears(ShiftSchedule(), 1, speeds)
     assert list(gears) == [1, 1, 2, 2, 3, 3, 4, 4, 3]
 

@@ -15,6 +15,7 @@ from ptctrl.mpc.problem import MpcProblem
 from ptctrl.mpc.quasi_static import QuasiStaticPowertrain
 from ptctrl.mpc.shift_mpc import ShiftMpc, ShiftMpcSettings, plan_gears
 from ptctrl.powertrain import default_parameters, run_cycle
+from ptctrl.units import kmh_to_m_s
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +49,7 @@ def test_plan_is_the_best_sequence_with_at_most_max_shifts(model, max_shifts):
 
 def test_more_admissible_shifts_never_cost_more(model):
     # a launch to 60 km/h over 30 s: the optimum wants several upshifts
-    speeds = np.linspace(2.0, 60 / 3.6, 31)
+    speeds = np.linspace(2.0, kmh_to_m_s(60), 31)
     costs = [
         plan_gears(model, speeds, 1, False, DpSettings(), max_shifts=m).cost for m in (0, 1, 2, 3)
     ]
