@@ -8,9 +8,19 @@ a units algebra: a unit it does not know is an error, never a guess.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, TypeVar
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+#: A quantity the conversions accept and return as given: a float, or a numpy array of
+#: floats (element-wise); CasADi expressions work too (untyped for the type checker).
+Quantity = TypeVar("Quantity", float, "NDArray[np.float64]")
 
 __all__ = [
     "UNIT_FACTORS",
+    "Quantity",
     "convert_to_si",
     "deg_to_rad",
     "kmh_to_m_s",
@@ -77,36 +87,36 @@ def convert_to_si(value: float, unit: str, si_unit: str) -> float:
     return factor * float(value)
 
 
-def rpm_to_rad_s(speed_rpm: float) -> float:
+def rpm_to_rad_s(speed_rpm: Quantity) -> Quantity:
     """Convert a rotational speed from rpm to rad/s."""
     return speed_rpm * math.pi / 30.0
 
 
-def rad_s_to_rpm(speed_rad_s: float) -> float:
+def rad_s_to_rpm(speed_rad_s: Quantity) -> Quantity:
     """Convert a rotational speed from rad/s to rpm."""
     return speed_rad_s * 30.0 / math.pi
 
 
-def m_s_to_kmh(speed_m_s: float) -> float:
+def m_s_to_kmh(speed_m_s: Quantity) -> Quantity:
     """Convert a speed from m/s to km/h."""
     return speed_m_s * 3.6
 
 
-def kmh_to_m_s(speed_kmh: float) -> float:
+def kmh_to_m_s(speed_kmh: Quantity) -> Quantity:
     """Convert a speed from km/h to m/s."""
     return speed_kmh / 3.6
 
 
-def deg_to_rad(angle_deg: float) -> float:
+def deg_to_rad(angle_deg: Quantity) -> Quantity:
     """Convert an angle from degrees to radians (as :func:`math.radians`, for arrays too)."""
     return angle_deg * (math.pi / 180.0)
 
 
-def rad_to_deg(angle_rad: float) -> float:
+def rad_to_deg(angle_rad: Quantity) -> Quantity:
     """Convert an angle from radians to degrees (as :func:`math.degrees`, for arrays too)."""
     return angle_rad * (180.0 / math.pi)
 
 
-def pa_to_bar(pressure_pa: float) -> float:
+def pa_to_bar(pressure_pa: Quantity) -> Quantity:
     """Convert a pressure from Pa to bar (as ``p / 1e5``, for arrays and CasADi too)."""
     return pressure_pa / 1e5
