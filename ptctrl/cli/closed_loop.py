@@ -4,11 +4,19 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
-from ptctrl.cli.common import add_parameter_options, parameter_overrides
+from ptctrl.cli.common import (
+    add_parameter_options,
+    add_segment_options,
+    cycle_segment,
+    parameter_overrides,
+)
+from ptctrl.cli.options import MAX_DT, MAX_GRADE_PERCENT, integer, number, output_folder
 
-__all__ = ["register"]
+__all__ = ["MAX_HORIZON", "register"]
+
+#: Longest MPC horizon [stages] (100 s at the default period).
+MAX_HORIZON = 1000
 
 EXAMPLE = """\
 examples:
@@ -41,13 +49,25 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--controller", default="baseline", choices=sorted(CONTROLLERS))
     parser.add_argument("--plant", default="mvem", choices=sorted(PLANTS))
-    parser.add_argument("--start", type=float, default=None, help="segment start [s]")
-    parser.add_argument("--duration", type=float, default=None, help="segment length [s]")
-    parser.add_argument("--dt", type=float, default=0.1, help="controller period [s]")
-    parser.add_argument("--grade", type=float, default=0.0, help="road grade [%%]")
+    add_segment_options(parser)
+    parser.add_argument(
+        "--dt", type=number("s", gt=0.0, le=MAX_DT), default=0.1, help="controller period [s]"
+    )
+    parser.add_argument(
+        "--grade",
+        type=number(
+            "%", ge=-MAX_GRADE_PERCENT, le=MAX_GRADE_PERCENT, why="no car climbs a steeper road"
+        ),
+        default=0.0,
+        help=f"road grade [%%], within +-{MAX_GRADE_PERCENT:g}",
+    )
     parser.add_argument("--solver", choices=sorted(SOLVERS), help="MPC solver")
-    parser.add_argument("--horizon", type=int, help="MPC horizon [stages]")
-    parser.add_argument("--out", type=Path, help="write plots, trajectory CSV and JSON here")
+    parser.add_argument(
+        "--horizon", type=integer(ge=1, le=MAX_HORIZON, what="stages"), help="MPC horizon [stages]"
+    )
+    parser.add_argument(
+        "--out", type=output_folder, help="write plots, trajectory CSV and JSON to this folder"
+    )
     parser.add_argument("--json", action="store_true", help="print the KPIs as JSON")
     add_parameter_options(parser)
     parser.set_defaults(func=_run)
@@ -55,18 +75,19 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ptctrl.cycles import load_cycle
+
+    # the inputs first: a bad cycle, segment or parameter file fails before the stack loads
+    cycle = cycle_segment(load_cycle(args.cycle), args.start, args.duration)
+    params = parameter_overrides(args)
+
     from ptctrl.evaluation.runner import grade_rad, run_closed_loop
 
-    cycle = load_cycle(args.cycle)
-    if args.start is not None or args.duration is not None:
-        start = args.start or 0.0
-        cycle = cycle.segment(start, args.duration or cycle.duration - start)
-    options = {k: getattr(args, k) for k in ("solver", "horizon") if getattr(args, k)}
+    options = {k: getattr(args, k) for k in ("solver", "horizon") if getattr(args, k) is not None}
     run = run_closed_loop(
         args.controller,
         cycle,
         plant=args.plant,
-        params=parameter_overrides(args),
+        params=params,
         grade=grade_rad(args.grade),
         dt=args.dt,
         options=options,

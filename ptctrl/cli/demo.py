@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from ptctrl.cli.options import output_folder
+
 __all__ = ["register"]
 
 EXAMPLE = """\
@@ -23,7 +25,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--out", type=Path, default=Path("ptctrl-out"), help="output folder")
+    parser.add_argument(
+        "--out", type=output_folder, default=Path("ptctrl-out"), help="output folder"
+    )
     parser.add_argument("--quick", action="store_true", help="shorter runs (for CI)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.set_defaults(func=_run)

@@ -5,21 +5,27 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ptctrl.cli.options import number, output_folder
 from ptctrl.errors import ParameterError
 
 if TYPE_CHECKING:
     from ptctrl.analysis.engine_cycle import EngineCycleResult
 
 __all__ = [
+    "MAX_IVC_PRESSURE",
+    "check_cycle_inputs",
     "format_composition",
     "format_cycle",
     "register",
     "run_cycle",
     "run_equilibrium",
 ]
+
+#: Highest charge pressure at intake-valve closing a trapped mass may imply [Pa]: a
+#: strongly boosted engine reaches ~3-4 bar manifold pressure.
+MAX_IVC_PRESSURE = 5.0e5
 
 EXAMPLE = """\
 examples:
@@ -37,9 +43,11 @@ examples:
 
 Single-cylinder closed cycle from intake-valve closing (BDC) to exhaust-valve opening
 (BDC), no residual gas, Table 4.1 geometry (bore 85 mm, stroke 100 mm, rod 170 mm, CR 10),
-Hohenberg heat transfer. Defaults: Wiebe a = 5, m = 2, duration 60 deg, T_IVC = 330 K,
-T_wall = 473 K, phi = 1, burned gas in chemical equilibrium (--burned-gas frozen: the
-thesis's gamma_b(T) of eq. 4.16). --json prints {"p_max_bar", "theta_p_max_deg_atdc",
+Hohenberg heat transfer. --rpm goes up to the engine's rev limiter
+(MeanValueEngine.w_limit), --trapped-mass-g up to the charge the cylinder holds at 5 bar
+at IVC. Defaults: Wiebe a = 5, m = 2, duration 60 deg, T_IVC = 330 K, T_wall = 473 K,
+phi = 1, burned gas in chemical equilibrium (--burned-gas frozen: the thesis's gamma_b(T)
+of eq. 4.16). --json prints {"p_max_bar", "theta_p_max_deg_atdc",
 "T_b_max_K", "imep_gross_bar", "eta_ind_gross", "heat_loss_J", "fuel_energy_J",
 "energy_balance_residual", "T_exhaust_K", "no_ppm", "co_ppm"} (no_ppm/co_ppm are null
 while the NO/CO kinetics are not available); --out DIR writes the cycle plots (p-V,
@@ -70,11 +78,17 @@ def _register_cycle(verbs: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add = cyc.add_argument
-    add("--rpm", type=float, required=True, metavar="N", help="engine speed [rpm]")
+    add(
+        "--rpm",
+        type=number("rpm", gt=0.0),
+        required=True,
+        metavar="N",
+        help="engine speed [rpm], up to the engine's rev limiter",
+    )
     add(
         "--spark-deg-btdc",
         dest="spark",
-        type=float,
+        type=number("deg", gt=-180.0, lt=180.0, why="the spark must fall between IVC and EVO"),
         required=True,
         metavar="S",
         help="spark advance [deg before TDC]",
@@ -82,25 +96,32 @@ def _register_cycle(verbs: argparse._SubParsersAction) -> None:
     add(
         "--trapped-mass-g",
         dest="mass_g",
-        type=float,
+        type=number("g", gt=0.0),
         required=True,
         metavar="M",
-        help="charge mass at IVC [g]",
+        help="charge mass at IVC [g] (at most what the cylinder holds at 5 bar)",
     )
     add("--burn", choices=("wiebe", "bk"), default="wiebe", help="burn law (default wiebe)")
     add(
         "--burn-duration-deg",
         dest="duration",
-        type=float,
+        type=number("deg", gt=0.0, le=360.0),
         default=60.0,
         metavar="D",
         help="Wiebe burn duration [deg] (default 60)",
     )
-    add("--wiebe-a", type=float, default=5.0, metavar="A", help="Wiebe a (default 5)")
-    add("--wiebe-m", type=float, default=2.0, metavar="M", help="Wiebe m (default 2)")
-    add("--T-ivc-K", dest="T_ivc", type=float, default=330.0, metavar="T", help="T at IVC [K]")
-    add("--T-wall-K", dest="T_wall", type=float, default=473.0, metavar="T", help="wall T [K]")
-    add("--phi", type=float, default=1.0, metavar="F", help="equivalence ratio (default 1)")
+    add("--wiebe-a", type=number(gt=0.0), default=5.0, metavar="A", help="Wiebe a (default 5)")
+    add("--wiebe-m", type=number(gt=-1.0), default=2.0, metavar="M", help="Wiebe m (default 2)")
+    temperature = number("K", gt=0.0)
+    add(
+        "--T-ivc-K", dest="T_ivc", type=temperature, default=330.0, metavar="T", help="T at IVC [K]"
+    )
+    add(
+        "--T-wall-K", dest="T_wall", type=temperature, default=473.0, metavar="T", help="wall T [K]"
+    )
+    add(
+        "--phi", type=number(gt=0.0), default=1.0, metavar="F", help="equivalence ratio (default 1)"
+    )
     add(
         "--burned-gas",
         choices=("equilibrium", "frozen"),
@@ -108,7 +129,12 @@ def _register_cycle(verbs: argparse._SubParsersAction) -> None:
         help="burned-gas properties (default equilibrium)",
     )
     add("--json", action="store_true", help="print the figures as JSON")
-    add("--out", type=Path, metavar="DIR", help="write the cycle plots (PNG) and JSON to DIR")
+    add(
+        "--out",
+        type=output_folder,
+        metavar="DIR",
+        help="write the cycle plots (PNG) and JSON to DIR",
+    )
     cyc.set_defaults(func=run_cycle)
 
 
@@ -131,8 +157,48 @@ def format_cycle(result: EngineCycleResult) -> str:
     return "\n".join(f"{label:<{width}}  {value}" for label, value in rows)
 
 
+def check_cycle_inputs(rpm: float, trapped_mass_g: float, T_ivc: float) -> None:
+    """Refuse a speed above the engine's rev limiter and a charge the cylinder cannot hold.
+
+    The limiter is the mean-value engine's declared ``w_limit`` (the sedan's engine);
+    the largest charge is the ideal-gas mass of the fresh mixture in the cylinder volume
+    at intake-valve closing (BDC) at :data:`MAX_IVC_PRESSURE` and ``T_ivc``.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``--rpm`` or ``--trapped-mass-g`` and the limit.
+    """
+    from ptctrl.plant.engine import MeanValueEngine
+    from ptctrl.plant.engine.cylinder.closed_cycle import CylinderGeometry
+    from ptctrl.plant.engine.cylinder.thermo import GasMixture
+    from ptctrl.units import pa_to_bar, rad_s_to_rpm
+
+    w_limit = MeanValueEngine.parameter_declarations()["w_limit"].default
+    limit_rpm = rad_s_to_rpm(float(w_limit))
+    if rpm > limit_rpm:
+        raise ParameterError(
+            f"engine cycle: --rpm {rpm:g} is above the engine's rev limiter "
+            f"({limit_rpm:g} rpm, MeanValueEngine.w_limit)"
+        )
+    geometry = CylinderGeometry()
+    cr = geometry.compression_ratio
+    volume = geometry.displaced_volume * cr / (cr - 1.0)  # at BDC, where the valve closes
+    gas_constant = float(GasMixture(1.0).R_u)
+    max_g = 1e3 * MAX_IVC_PRESSURE * volume / (gas_constant * T_ivc)
+    if trapped_mass_g > max_g:
+        p_bar = pa_to_bar(trapped_mass_g * 1e-3 * gas_constant * T_ivc / volume)
+        raise ParameterError(
+            f"engine cycle: --trapped-mass-g {trapped_mass_g:g} is more charge than the "
+            f"cylinder ({1e3 * volume:.3g} L at IVC) holds: {p_bar:.0f} bar at IVC at "
+            f"{T_ivc:g} K; at most {max_g:.2f} g ({pa_to_bar(MAX_IVC_PRESSURE):g} bar)"
+        )
+
+
 def run_cycle(args: argparse.Namespace) -> int:
     """Run the cycle; model errors propagate to ``main`` (exit 1)."""
+    check_cycle_inputs(args.rpm, args.mass_g, args.T_ivc)
+
     from ptctrl.analysis.engine_cycle import engine_cycle
 
     result = engine_cycle(
@@ -189,14 +255,24 @@ def _register_equilibrium(verbs: argparse._SubParsersAction) -> None:
     # (CasADi): set it only when this subcommand is used
     parser.complete_on_use(_set_equilibrium_epilog)
     parser.add_argument(
-        "--T-K", dest="T_K", type=float, required=True, metavar="K", help="temperature [K]"
+        "--T-K",
+        dest="T_K",
+        type=number("K"),
+        required=True,
+        metavar="K",
+        help="temperature [K]",
     )
     parser.add_argument(
-        "--p-bar", dest="p_bar", type=float, required=True, metavar="BAR", help="pressure [bar]"
+        "--p-bar",
+        dest="p_bar",
+        type=number("bar"),
+        required=True,
+        metavar="BAR",
+        help="pressure [bar] (> 0)",
     )
     parser.add_argument(
         "--phi",
-        type=float,
+        type=number(),
         default=1.0,
         metavar="PHI",
         help="fuel/air equivalence ratio [1] (default 1.0)",

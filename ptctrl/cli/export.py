@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 from ptctrl.cli.common import add_parameter_options, parameter_overrides
-from ptctrl.errors import PtctrlError
+from ptctrl.cli.options import name_number, name_value, output_file
 
-__all__ = ["PLANTS", "register"]
+__all__ = ["ENGINES", "PLANTS", "register"]
 
 #: Plants the command can export.
 PLANTS = ("converter", "powertrain")
+#: Engine variants of the powertrain (ptctrl.powertrain.ENGINES, which imports the plant).
+ENGINES = ("mvem", "multicycle")
 
 EXAMPLE = """\
 examples:
@@ -57,12 +58,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=("hybrid", "smooth"),
         help="converter variant (default hybrid: one stator mode per FMU)",
     )
-    fmu.add_argument("--engine", default="mvem", help="powertrain engine variant (default mvem)")
+    fmu.add_argument(
+        "--engine",
+        default="mvem",
+        choices=ENGINES,
+        help="powertrain engine variant (default mvem)",
+    )
     fmu.add_argument(
         "--mode",
         dest="modes",
         action="append",
         default=[],
+        type=name_value("converter.stator=free"),
         metavar="PATH=VALUE",
         help="mode of the FMU, e.g. converter.stator=free (repeatable; defaults otherwise)",
     )
@@ -70,6 +77,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--x0",
         action="append",
         default=[],
+        type=name_number("converter.w_p=150"),
         metavar="STATE=VALUE",
         help="start value of a state [SI], e.g. converter.w_p=150 (repeatable)",
     )
@@ -78,29 +86,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         dest="inputs",
         action="append",
         default=[],
+        type=name_number("pump_torque.tau=100"),
         metavar="INPUT=VALUE",
         help="start value of an input [SI] (repeatable; default 0)",
     )
-    fmu.add_argument("--out", required=True, type=Path, metavar="FILE.fmu", help="FMU to write")
+    fmu.add_argument(
+        "--out", required=True, type=output_file(".fmu"), metavar="FILE.fmu", help="FMU to write"
+    )
     fmu.add_argument("--json", action="store_true", help="print what was exported as JSON")
     add_parameter_options(fmu)
     fmu.set_defaults(func=_run_fmu)
-
-
-def _pairs(items: list[str], option: str, *, numeric: bool) -> dict[str, object]:
-    out: dict[str, object] = {}
-    for text in items:
-        key, sep, value = text.partition("=")
-        if not sep or not key.strip() or not value.strip():
-            raise PtctrlError(f"{option} {text!r}: expected NAME=VALUE")
-        if numeric:
-            try:
-                out[key.strip()] = float(value)
-            except ValueError:
-                raise PtctrlError(f"{option} {text!r}: {value!r} is not a number") from None
-        else:
-            out[key.strip()] = value.strip()
-    return out
 
 
 def _run_fmu(args: argparse.Namespace) -> int:
@@ -120,10 +115,10 @@ def _run_fmu(args: argparse.Namespace) -> int:
     result = export_fmu(
         plant,
         args.out,
-        modes=_pairs(args.modes, "--mode", numeric=False),  # type: ignore[arg-type]
+        modes=dict(args.modes),
         params=params,
-        x0=_pairs(args.x0, "--x0", numeric=True),  # type: ignore[arg-type]
-        inputs=_pairs(args.inputs, "--input", numeric=True),  # type: ignore[arg-type]
+        x0=dict(args.x0),
+        inputs=dict(args.inputs),
         model_name=(
             f"ptctrl converter bench ({args.variant})"
             if args.plant == "converter"

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 import ptctrl
 from ptctrl.cli import closed_loop, demo, engine, export, params, report, simulate, study, sweep, tc
 from ptctrl.cli.parser import CommandParser
+from ptctrl.cli.quiet import casadi_warnings_filtered, solver_failure
 from ptctrl.errors import PtctrlError
 
 __all__ = ["COMMANDS", "build_parser", "main"]
@@ -35,7 +36,7 @@ EPILOG = """\
 exit codes:
   0  success
   1  error in the model, the data or a solver (one line 'ptctrl: error: ...' on stderr)
-  2  usage error (bad command line)
+  2  usage error: a malformed or out-of-range option (one line naming the option)
   3  internal error (a bug: set PTCTRL_DEBUG=1 for the traceback)
 
 run 'ptctrl <command> --help' for a command's options and an example.
@@ -67,16 +68,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 1 for a :class:`~ptctrl.errors.PtctrlError` or an unreadable
-        file (reported as one line on stderr, never a traceback), 2 for a usage error.
+        0 on success, 1 for a :class:`~ptctrl.errors.PtctrlError`, an unreadable
+        file or a solver failure (reported as one line on stderr, never a traceback), 2
+        for a usage error (one line naming the option), 3 for a bug, 130 on Ctrl-C.
+        CasADi's own warnings are kept off stderr (``PTCTRL_DEBUG=1`` shows them).
     """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version (0) and usage errors (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    debug = bool(os.environ.get("PTCTRL_DEBUG"))
     try:
-        return int(args.func(args))
+        if debug:  # CasADi's warnings too
+            return int(args.func(args))
+        with casadi_warnings_filtered():
+            return int(args.func(args))
     except PtctrlError as exc:
         message = str(exc)
     except BrokenPipeError:  # output piped into e.g. head, which stopped reading
@@ -88,8 +95,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("ptctrl: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug in ptctrl, not in the user's input: say so, briefly
-        if os.environ.get("PTCTRL_DEBUG"):
+        if debug:
             raise
+        failure = solver_failure(exc)
+        if failure is not None:  # a CasADi function or solver failed on this input
+            print(f"ptctrl: error: {_one_line(failure)}", file=sys.stderr)
+            return 1
         print(
             f"ptctrl: internal error: {type(exc).__name__}: {_one_line(str(exc))} "
             "(set PTCTRL_DEBUG=1 for the traceback, and please report it)",

@@ -6,6 +6,14 @@ import argparse
 import json
 from typing import TYPE_CHECKING
 
+from ptctrl.cli.common import (
+    check_overrides_known,
+    load_parameter_file,
+    require_parameters,
+    resolve_parameter_file,
+)
+from ptctrl.cli.options import set_option
+
 if TYPE_CHECKING:
     from ptctrl.plant.parameters import ParameterSet
 
@@ -16,8 +24,10 @@ example:
   ptctrl params show params.toml
   ptctrl params show params.toml --set J1.J=0.2 --json
 
-Values are shown in SI; the unit is the declared one where the file names the
-component class, '-' where it is not known.
+FILE may name a packaged file (ptctrl params show honda_crv_converter). --set changes a
+parameter the file has (or one its component's class declares). Values are shown in SI;
+the unit is the declared one where the file names the component class, '-' where it is
+not known.
 """
 
 VALIDATE_EPILOG = """\
@@ -25,9 +35,10 @@ example:
   ptctrl params validate params.toml
   ptctrl params validate params.toml --set shaft.c=800
 
-Checks the TOML syntax, that every value is a finite number or { value, unit } table
-and that every unit is known; for tables naming their class (component = "Inertia")
-also the parameter names, the unit conversions and the bounds.
+Checks the TOML syntax, that the file holds parameters, that every value is a finite
+number or { value, unit } table and that every unit is known; for tables naming their
+class (component = "Inertia") also the parameter names, the unit conversions and the
+bounds. --set changes a parameter the file has (or one its component's class declares).
 """
 
 
@@ -43,14 +54,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     verbs = parser.add_subparsers(title="subcommands", metavar="SUBCOMMAND", required=True)
 
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("file", metavar="FILE", help="TOML parameter file")
+    common.add_argument(
+        "file",
+        metavar="FILE",
+        help="TOML parameter file, or the name of a packaged one (honda_crv_converter)",
+    )
     common.add_argument(
         "--set",
         dest="overrides",
         action="append",
         default=[],
+        type=set_option,
         metavar="KEY=VALUE",
-        help="override a value [SI unit], e.g. J1.J=0.2 (repeatable)",
+        help="override a value of the file [SI unit], e.g. J1.J=0.2 (repeatable)",
     )
 
     show = verbs.add_parser(
@@ -77,13 +93,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _load(args: argparse.Namespace, *, validate: bool = False) -> ParameterSet:
     # imported here, not at the top: every command module is imported on every start
-    from ptctrl.plant.parameters import load_parameters, parse_set_option, validate_parameter_file
+    from ptctrl.plant.parameters import validate_parameter_file
 
-    values = (validate_parameter_file if validate else load_parameters)(args.file)
+    if validate:
+        path = resolve_parameter_file(args.file)
+        values = require_parameters(validate_parameter_file(path), args.file)
+    else:
+        values = load_parameter_file(args.file)
     if args.overrides:
-        values = values.with_overrides(
-            dict(parse_set_option(text) for text in args.overrides), source="--set"
-        )
+        check_overrides_known(values, args.overrides, args.file)
+        values = values.with_overrides(dict(args.overrides), source="--set")
     return values
 
 

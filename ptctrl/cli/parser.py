@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 __all__ = ["CommandParser"]
 
@@ -49,6 +49,14 @@ class CommandParser(argparse.ArgumentParser):
     ) -> tuple[argparse.Namespace, list[str]]:
         self._complete()
         return super().parse_known_args(args, namespace)
+
+    def error(self, message: str) -> NoReturn:
+        """Exit 2 with one line: the command, the message and where to read more.
+
+        argparse prints the usage block and then the message; one line naming the
+        option is what a user (and a script reading stderr) needs.
+        """
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
     def format_usage(self) -> str:
         self._complete()

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
+import math
 
 from ptctrl.cli.common import add_parameter_options, parameter_overrides
+from ptctrl.cli.options import output_folder
 from ptctrl.cli.report_closed_loop import register_closed_loop
 
 __all__ = ["register"]
@@ -45,11 +46,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    damping.add_argument("--out", type=Path, required=True, help="output folder")
+    damping.add_argument("--out", type=output_folder, required=True, help="output folder")
     damping.add_argument(
         "--J0",
         dest="j0",
         default=None,
+        type=_j0,
         metavar="VALUE",
         help="normalisation inertia: a number [kg*m^2], 'I_p+I_s+I_t' (default) or 'I_p+I_t'",
     )
@@ -63,13 +65,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     register_closed_loop(sub)
 
 
-def _j0(text: str | None) -> float | str | None:
-    if text is None:
-        return None
-    try:
-        return float(text)
-    except ValueError:
+#: Named normalisation inertias of ``--J0``.
+J0_NAMES = ("I_p+I_s+I_t", "I_p+I_t")
+
+
+def _j0(text: str) -> float | str:
+    """``--J0``: a positive finite inertia [kg*m^2] or one of :data:`J0_NAMES`."""
+    if text in J0_NAMES:
         return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"'{text}' is neither an inertia [kg*m^2] nor one of {', '.join(J0_NAMES)}"
+        ) from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text} [kg*m^2] must be a finite number > 0")
+    return value
 
 
 def _damping(args: argparse.Namespace) -> int:
@@ -77,7 +89,7 @@ def _damping(args: argparse.Namespace) -> int:
     from ptctrl.reports.damping_report import write_damping_report
 
     params = parameter_overrides(args)
-    analysis = converter_damping(params or None, J0=_j0(args.j0), quick=args.quick)
+    analysis = converter_damping(params or None, J0=args.j0, quick=args.quick)
     path = write_damping_report(analysis, args.out)
     summary = {
         "index": str(path),
@@ -125,7 +137,7 @@ def _register_driveline(sub: argparse._SubParsersAction) -> None:
         epilog=DRIVELINE_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    driveline.add_argument("--out", type=Path, required=True, help="output folder")
+    driveline.add_argument("--out", type=output_folder, required=True, help="output folder")
     driveline.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_parameter_options(driveline)
     driveline.set_defaults(func=_driveline)

@@ -3,11 +3,20 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from ptctrl.cli.common import add_parameter_options, parameter_overrides
+from ptctrl.cli.common import (
+    add_parameter_options,
+    add_segment_options,
+    cycle_segment,
+    parameter_overrides,
+)
+from ptctrl.cli.options import output_folder
+from ptctrl.errors import ParameterError
 
-__all__ = ["register_closed_loop"]
+__all__ = ["DEFAULT_DURATION", "register_closed_loop"]
+
+#: Segment length without ``--duration`` [s] (shorter if the cycle ends first).
+DEFAULT_DURATION = 120.0
 
 EXAMPLE = """\
 examples:
@@ -31,27 +40,33 @@ def register_closed_loop(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--cycle", default="udds", help="udds, hwfet, wltc, nedc or a CSV")
-    parser.add_argument("--start", type=float, default=0.0, help="segment start [s]")
-    parser.add_argument("--duration", type=float, default=120.0, help="segment length [s]")
+    add_segment_options(parser, start=0.0)
     parser.add_argument(
         "--controllers",
         nargs="+",
         default=["baseline", "throttle-mpc"],
         help="controller names (see 'ptctrl closed-loop --help')",
     )
-    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument("--out", type=output_folder, required=True, help="output folder")
     add_parameter_options(parser)
     parser.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     from ptctrl.cycles import load_cycle
-    from ptctrl.evaluation.registry import ControllerContext, make_controller
+    from ptctrl.evaluation.registry import CONTROLLERS, ControllerContext, make_controller
     from ptctrl.powertrain import build_powertrain, default_parameters, run_cycle
     from ptctrl.reports.closed_loop_report import write_closed_loop_report
 
-    cycle = load_cycle(args.cycle)
-    cycle = cycle.segment(args.start, min(args.duration, cycle.duration - args.start))
+    unknown = [name for name in args.controllers if name not in CONTROLLERS]
+    if unknown:
+        raise ParameterError(
+            f"--controllers: unknown controller {', '.join(map(repr, unknown))}; known: "
+            f"{', '.join(sorted(CONTROLLERS))}"
+        )
+    # the default duration ends at the end of a shorter cycle; a given one must fit
+    duration = DEFAULT_DURATION if args.duration is None else args.duration
+    cycle = cycle_segment(load_cycle(args.cycle), args.start, duration, clip=args.duration is None)
     params = default_parameters(overrides=parameter_overrides(args))
     plant = build_powertrain()
     runs = {}

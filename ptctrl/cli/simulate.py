@@ -4,11 +4,17 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
-from ptctrl.cli.common import add_parameter_options, parameter_overrides
+from ptctrl.cli.common import (
+    add_parameter_options,
+    add_segment_options,
+    cycle_segment,
+    parameter_overrides,
+)
+from ptctrl.cli.options import MAX_DT, number, output_folder
 
 __all__ = ["register", "summary_json"]
+
 
 EXAMPLE = """\
 examples:
@@ -36,10 +42,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=("mvem", "multicycle"),
         help="engine variant: mean-value or crank-angle multi-cycle (default mvem)",
     )
-    parser.add_argument("--start", type=float, default=None, help="segment start [s]")
-    parser.add_argument("--duration", type=float, default=None, help="segment length [s]")
-    parser.add_argument("--dt", type=float, default=0.1, help="controller period [s]")
-    parser.add_argument("--out", type=Path, help="write plots, trajectory CSV and JSON here")
+    add_segment_options(parser)
+    parser.add_argument(
+        "--dt", type=number("s", gt=0.0, le=MAX_DT), default=0.1, help="controller period [s]"
+    )
+    parser.add_argument(
+        "--out", type=output_folder, help="write plots, trajectory CSV and JSON to this folder"
+    )
     parser.add_argument("--json", action="store_true", help="print the KPIs as JSON")
     add_parameter_options(parser)
     parser.set_defaults(func=_run)
@@ -68,16 +77,17 @@ def _run(args: argparse.Namespace) -> int:
 
     from ptctrl.cli.progress import progress_bar
     from ptctrl.cycles import load_cycle
+
+    # the inputs first: a bad cycle, segment or parameter file fails before the stack loads
+    cycle = cycle_segment(load_cycle(args.cycle), args.start, args.duration)
+    params = parameter_overrides(args)
+
     from ptctrl.powertrain import run_cycle, solver_defaults
 
-    cycle = load_cycle(args.cycle)
-    if args.start is not None or args.duration is not None:
-        start = args.start or 0.0
-        cycle = cycle.segment(start, args.duration or cycle.duration - start)
     with progress_bar(cycle.duration, "simulating", enabled=not args.json) as update:
         run = run_cycle(
             cycle,
-            params=parameter_overrides(args),
+            params=params,
             engine=args.engine,
             dt=args.dt,
             options=replace(solver_defaults(args.engine), jit=True),

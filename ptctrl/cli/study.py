@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 from ptctrl.cli.common import add_parameter_options, parameter_overrides
+from ptctrl.cli.options import output_folder
 
 __all__ = ["register"]
 
@@ -42,7 +42,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     runner.add_argument("name", help="study name (see 'ptctrl study list')")
-    runner.add_argument("--out", type=Path, required=True, help="output folder")
+    runner.add_argument("--out", type=output_folder, required=True, help="output folder")
     runner.add_argument("--quick", action="store_true", help="shorter runs, same outputs")
     runner.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_parameter_options(runner)
@@ -68,8 +68,9 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ptctrl.study import run_study
+    from ptctrl.study import get_study, run_study
 
+    get_study(args.name)  # an unknown name fails before the parameters load
     params = parameter_overrides(args)
     output = run_study(
         args.name,

@@ -6,12 +6,18 @@ import argparse
 import json
 from pathlib import Path
 
-__all__ = ["register", "resolve_spec_path"]
+from ptctrl.cli.options import integer, output_file
+from ptctrl.errors import PtctrlError
+
+__all__ = ["MAX_WORKERS", "register", "resolve_spec_path"]
+
+#: Largest local process pool.
+MAX_WORKERS = 1024
 
 EXAMPLE = """\
 examples:
   ptctrl sweep converter_blade_angles                  # a packaged example, by name
-  ptctrl sweep my_sweep.toml --workers 2 --out results/my_sweep.parquet
+  ptctrl sweep my_sweep.toml --workers 2 --out results/my_sweep.csv
   ptctrl sweep my_sweep.toml --scheduler tcp://10.0.0.5:8786 --json > summary.json
 
 A spec names a task (converter-characteristic, operating-point/trim, cycle), its
@@ -27,8 +33,9 @@ Every case runs on a local process pool (default: one worker per CPU) or, with
 has one row per case in case order: case, the swept variables (SI), the task's outputs,
 status, error_type and error_message; a failing case is a row with status 'failed' and
 does not stop the sweep (exit code 0). The table goes to --out, else the spec's output,
-else <spec name>.parquet (with pyarrow) or .csv; the format follows the suffix.
---scheduler needs pip install 'ptctrl[sweep]'.
+else <spec name>.parquet (with pyarrow) or .csv; the format follows the suffix
+(.parquet needs pyarrow: pip install pyarrow). --scheduler needs pip install
+'ptctrl[sweep]'.
 """
 
 
@@ -44,21 +51,37 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("spec", metavar="SPEC", help="sweep TOML file or packaged example name")
     parser.add_argument(
         "--scheduler",
+        type=_scheduler_address,
         metavar="ADDRESS",
         help="address of an existing Dask scheduler, e.g. tcp://10.0.0.5:8786",
     )
     parser.add_argument(
         "--workers",
-        type=int,
+        type=integer(ge=0, le=MAX_WORKERS, what="processes"),
         metavar="N",
         help="local process pool size (default: CPUs; 0: run in this process)",
     )
-    parser.add_argument("--out", type=Path, metavar="FILE", help="table file (.csv or .parquet)")
+    parser.add_argument(
+        "--out",
+        type=output_file(".csv", ".parquet"),
+        metavar="FILE",
+        help="table file (.csv, or .parquet with pyarrow)",
+    )
     parser.add_argument(
         "--json", action="store_true", help="print the summary and every row as JSON"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=_run)
+
+
+def _scheduler_address(text: str) -> str:
+    """``--scheduler``: a Dask address ``[protocol://]host:port``."""
+    host, sep, port = text.rpartition(":")
+    if not sep or not host.strip("/") or not port.isdigit():
+        raise argparse.ArgumentTypeError(
+            f"'{text}' is not a scheduler address [protocol://]host:port, e.g. tcp://10.0.0.5:8786"
+        )
+    return text
 
 
 def resolve_spec_path(text: str) -> Path:
@@ -96,7 +119,14 @@ def _run(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from ptctrl.sweep import load_sweep_spec, run_sweep
+    from ptctrl.sweep.results import parquet_available
 
+    if args.out is not None and args.out.suffix.lower() == ".parquet" and not parquet_available():
+        # refuse before the sweep runs, not when its table is written
+        raise PtctrlError(
+            f"--out {args.out}: writing Parquet needs pyarrow (pip install pyarrow), or "
+            "name a .csv file"
+        )
     spec = load_sweep_spec(resolve_spec_path(args.spec))
     result = run_sweep(
         spec,

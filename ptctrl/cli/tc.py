@@ -5,22 +5,23 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ptctrl.cli.common import add_parameter_options, parameter_overrides
+from ptctrl.cli.options import number, output_folder
+from ptctrl.errors import ParameterError
 
 if TYPE_CHECKING:
     from ptctrl.analysis.converter_characteristic import ConverterCharacteristic
 
-__all__ = ["format_table", "register"]
+__all__ = ["check_pump_speed", "format_table", "register"]
 
 EXAMPLE = """\
 examples:
   ptctrl tc characteristic
   ptctrl tc characteristic --json > characteristic.json
   ptctrl tc characteristic --set converter.r_p=0.121 --out out/tc
-  ptctrl tc characteristic --params ptctrl/data/params/honda_crv_converter.toml --w-p 300
+  ptctrl tc characteristic --params honda_crv_converter --w-p 300
 
 Computes the steady-state characteristic of the converter between two torque sources
 (pump and turbine speeds held, shaft torques trimmed, stator locked or free by the
@@ -29,7 +30,8 @@ speeds in rad/s, flow in m^3/s, capacity factor K = w_p/sqrt(|tau_p|) in
 rad/s/sqrt(N*m). --json prints {"speed_ratio", "torque_ratio", "capacity_factor",
 "efficiency", "stator_mode", "coupling_point", "stall_torque_ratio",
 "stall_capacity_factor"}; --out DIR writes characteristic.png, characteristic.json and
-characteristic.csv.
+characteristic.csv. --params takes a file or the name of a file shipped with ptctrl
+(honda_crv_converter, the default converter); --w-p goes up to the engine's rev limiter.
 """
 
 
@@ -54,14 +56,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     char.add_argument(
         "--w-p",
         dest="w_p",
-        type=float,
+        type=number("rad/s", gt=0.0),
         default=200.0,
         metavar="RAD_S",
         help="pump speed held at every point [rad/s] (default 200)",
     )
     char.add_argument("--json", action="store_true", help="print the characteristic as JSON")
     char.add_argument(
-        "--out", type=Path, metavar="DIR", help="also write the figure, JSON and CSV to DIR"
+        "--out",
+        type=output_folder,
+        metavar="DIR",
+        help="also write the figure, JSON and CSV to DIR",
     )
     char.set_defaults(func=run_characteristic)
 
@@ -101,11 +106,32 @@ def format_table(ch: ConverterCharacteristic) -> str:
     return "\n".join(lines)
 
 
+def check_pump_speed(w_p: float) -> None:
+    """Refuse a pump speed above the engine's rev limiter (the pump turns with the crank).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``--w-p`` and the limit (the mean-value engine's declared ``w_limit``).
+    """
+    from ptctrl.plant.engine import MeanValueEngine
+    from ptctrl.units import rad_s_to_rpm
+
+    w_limit = float(MeanValueEngine.parameter_declarations()["w_limit"].default)
+    if w_p > w_limit:
+        raise ParameterError(
+            f"tc characteristic: --w-p {w_p:g} rad/s ({rad_s_to_rpm(w_p):.0f} rpm) is above "
+            f"the engine's rev limiter ({w_limit:.4g} rad/s, MeanValueEngine.w_limit)"
+        )
+
+
 def run_characteristic(args: argparse.Namespace) -> int:
     """Compute and print the characteristic; errors propagate to ``main`` (exit 1)."""
+    check_pump_speed(args.w_p)
+    params = parameter_overrides(args)
+
     from ptctrl.analysis.converter_characteristic import converter_characteristic
 
-    params = parameter_overrides(args)
     ch = converter_characteristic(params, w_p=args.w_p)
     data = ch.to_json_dict()
     if args.out is not None:

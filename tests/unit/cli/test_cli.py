@@ -59,7 +59,10 @@ def test_subcommand_help_shows_an_example(capsys, verb):
 def test_usage_errors_exit_2(capsys, argv):
     code, _, err = run(capsys, *argv)
     assert code == 2
-    assert "usage: ptctrl" in err
+    assert err.count("\n") == 1  # one line: the command, the problem, where to read more
+    assert err.startswith("ptctrl")
+    assert ": error: " in err
+    assert "--help')" in err
 
 
 def test_params_show_table(capsys):
@@ -75,12 +78,34 @@ def test_params_show_table(capsys):
 
 
 def test_params_show_unknown_unit_column_and_set_origin(tmp_path, capsys):
-    path = write(tmp_path, "[J1]\nJ = 0.05\n")
-    code, out, _ = run(capsys, "params", "show", path, "--set", "J2.J=0.3")
+    path = write(tmp_path, "[J1]\nJ = 0.05\nc = 1.0\n")
+    code, out, _ = run(capsys, "params", "show", path, "--set", "J1.c=0.3")
     assert code == 0
     rows = {line.split()[0]: line.split() for line in out.splitlines()[1:]}
     assert rows["J1.J"][1:3] == ["0.05", "-"]
-    assert rows["J2.J"][1:] == ["0.3", "-", "--set"]
+    assert rows["J1.c"][1:] == ["0.3", "-", "--set"]
+
+
+def test_params_set_of_a_parameter_the_file_lacks_is_an_error(tmp_path, capsys):
+    path = write(tmp_path, "[J1]\nJ = 0.05\n")
+    code, out, err = run(capsys, "params", "show", path, "--set", "J2.J=0.3")
+    assert code == 1
+    assert out == ""
+    assert err.startswith("ptctrl: error: --set J2.J=0.3: unknown parameter 'J2.J'")
+
+
+def test_params_set_of_a_declared_parameter_not_in_the_file(tmp_path, capsys):
+    # the file names the class of the engine: a parameter the class declares may be set
+    path = write(tmp_path, '[engine]\ncomponent = "MeanValueEngine"\nw_idle = 78.5\n')
+    code, out, _ = run(capsys, "params", "show", path, "--json", "--set", "engine.w_limit=700")
+    assert code == 0
+    assert json.loads(out) == {"engine.w_idle": 78.5, "engine.w_limit": 700.0}
+
+
+def test_params_show_a_packaged_file_by_name(capsys):
+    code, out, _ = run(capsys, "params", "show", "two_inertia_demo", "--json")
+    assert code == 0
+    assert json.loads(out) == {"J1.J": 0.05, "J2.J": 0.2, "shaft.c": 500.0, "shaft.d": 0.5}
 
 
 def test_params_show_json_with_override(capsys):
@@ -129,14 +154,19 @@ def test_directory_instead_of_file_exit_1(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    ("option", "expected"),
-    [("J1.J", "expected KEY=VALUE"), ("J1.J=-2", "must be > 0"), ("J1.J=x", "not a number")],
+    ("option", "code", "expected"),
+    [
+        ("J1.J", 2, "expected KEY=VALUE"),  # malformed: a usage error
+        ("J1.J=x", 2, "not a number"),
+        ("J1.J=-2", 1, "must be > 0"),  # well formed, but outside the model: exit 1
+    ],
 )
-def test_bad_set_option_exit_1(capsys, option, expected):
-    code, _, err = run(capsys, "params", "show", DEMO, "--set", option)
-    assert code == 1
-    assert err.startswith("ptctrl: error: --set")
+def test_bad_set_option(capsys, option, code, expected):
+    got, _, err = run(capsys, "params", "show", DEMO, "--set", option)
+    assert got == code
+    assert "--set" in err
     assert expected in err
+    assert err.count("\n") == 1
 
 
 def test_os_error_from_a_command_is_one_line(capsys, monkeypatch):
@@ -169,5 +199,5 @@ def test_python_dash_m_and_exit_code_2():
         check=False,
     )
     assert done.returncode == 2
-    assert "usage: ptctrl params" in done.stderr
+    assert done.stderr.startswith("ptctrl params: error: ")
     assert "Traceback" not in done.stderr

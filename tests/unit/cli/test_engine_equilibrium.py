@@ -52,7 +52,9 @@ def test_bad_value_is_one_line_and_exit_code_1(capsys):
 
 def test_missing_option_is_a_usage_error(capsys):
     assert main(["engine", "equilibrium", "--T-K", "2000"]) == 2
-    assert "usage: ptctrl engine equilibrium" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith("ptctrl engine equilibrium: error: ")
+    assert "--p-bar" in err
 
 
 def test_help_quotes_the_accepted_ranges(capsys):
