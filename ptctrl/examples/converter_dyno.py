@@ -39,7 +39,8 @@ from dataclasses import dataclass, field
 from ptctrl.examples.rigs import Example
 from ptctrl.plant import Plant, PlantBuilder
 from ptctrl.plant.converter import TorqueConverter
-from ptctrl.plant.library import PID, Dynamometer, SpeedSensor, Switch, TorqueSensor
+from ptctrl.plant.library import PID, SpeedSensor, Switch, TorqueSensor
+from ptctrl.plant.library.dynamometer import Dynamometer
 from ptctrl.sim import SimulationResult, SolverOptions, simulate
 
 __all__ = [

@@ -33,7 +33,8 @@ import numpy as np
 from ptctrl.examples.rigs import Example
 from ptctrl.plant import Plant, PlantBuilder
 from ptctrl.plant.engine.multicycle import MultiCycleEngine
-from ptctrl.plant.library import Dynamometer, TorqueSensor
+from ptctrl.plant.library import TorqueSensor
+from ptctrl.plant.library.dynamometer import Dynamometer
 from ptctrl.sim import SimulationResult, SolverOptions, simulate
 from ptctrl.units import pa_to_bar, rpm_to_rad_s
 

@@ -1,7 +1,6 @@
 """Library of basic parts; each is a few equations on the plant core."""
 
 from ptctrl.plant.library.clutches import FrictionClutch, OneWayClutch
-from ptctrl.plant.library.dynamometer import Dynamometer
 from ptctrl.plant.library.electrical import PMDCMotor
 from ptctrl.plant.library.mechanical import BearingFriction, Fixed, IdealGear, Inertia, SpringDamper
 from ptctrl.plant.library.sampling import TriggeredSampler
@@ -13,7 +12,6 @@ from ptctrl.plant.library.translational import FixedT, IdealRollingWheel, Linear
 __all__ = [
     "PID",
     "BearingFriction",
-    "Dynamometer",
     "Fixed",
     "FixedT",
     "ForceSource",
