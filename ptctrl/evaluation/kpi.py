@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ptctrl.controllers.drivability import DrivabilityConstraints, check_drivability
 from ptctrl.cycles import DriveCycle
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
 from ptctrl.sim.closed_loop import ClosedLoopResult
@@ -46,6 +47,12 @@ class MpcKpis(CycleKpis):
         Samples on a fallback (shifted previous plan or the baseline driver).
     fallbacks_by_kind
         The same by kind (``{"plan": n, "driver": m}``).
+    drivability_violations
+        Violations of the drivability constraint set by kind
+        (:func:`~ptctrl.controllers.drivability.check_drivability`; every kind, zeros
+        included).
+    drivability_violations_total
+        Their sum (0: the run kept every constraint).
     """
 
     controller: str = ""
@@ -55,6 +62,8 @@ class MpcKpis(CycleKpis):
     step_ms: dict[str, float] = field(default_factory=dict)
     fallbacks: int = 0
     fallbacks_by_kind: dict[str, int] = field(default_factory=dict)
+    drivability_violations: dict[str, int] = field(default_factory=dict)
+    drivability_violations_total: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -91,9 +100,15 @@ def _finite(value: Any) -> Any:
 
 
 def closed_loop_kpis(
-    run: ClosedLoopResult, cycle: DriveCycle, *, controller: str, plant: str
+    run: ClosedLoopResult,
+    cycle: DriveCycle,
+    *,
+    controller: str,
+    plant: str,
+    constraints: DrivabilityConstraints | None = None,
 ) -> MpcKpis:
-    """KPIs of a closed-loop ``run`` against ``cycle``."""
+    """KPIs of a closed-loop ``run`` against ``cycle``; the drivability violations are
+    counted against ``constraints`` (default: the shipped constraint set)."""
     base = cycle_kpis(run, cycle)
     res = run.result
     gears = np.asarray(res.mode("gearbox.gear")).astype(str)
@@ -102,6 +117,7 @@ def closed_loop_kpis(
     solve = [a.info["solve_time_s"] for a in run.actions if "solve_time_s" in a.info]
     last = run.actions[-1].info.get("fallbacks", {}) if run.actions else {}
     by_kind = {k: int(v) for k, v in dict(last).items()}
+    drivability = check_drivability(run, constraints)
     return MpcKpis(
         **asdict(base),
         controller=controller,
@@ -111,4 +127,6 @@ def closed_loop_kpis(
         step_ms=percentiles_ms(run.step_time_s),
         fallbacks=int(sum(by_kind.values())),
         fallbacks_by_kind=by_kind,
+        drivability_violations=dict(drivability.counts),
+        drivability_violations_total=drivability.total,
     )
