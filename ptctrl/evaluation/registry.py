@@ -31,6 +31,7 @@ __all__ = [
     "dp_mpc",
     "make_controller",
     "plant_spec",
+    "production",
     "register_controller",
     "shift_mpc",
     "throttle_mpc",
@@ -78,6 +79,16 @@ def baseline(ctx: ControllerContext) -> Controller:
     from ptctrl.powertrain import baseline_controller
 
     return baseline_controller(ctx.cycle, ctx.params)
+
+
+def production(ctx: ControllerContext) -> Controller:
+    """The production-like baseline
+    (:meth:`~ptctrl.controllers.production.ProductionController.from_parameters`):
+    pedal-dependent shift lines with kickdown and early slip-controlled lock-up within the
+    drivability constraints, the thesis baseline's driver."""
+    from ptctrl.controllers.production import ProductionController
+
+    return ProductionController.from_parameters(ctx.cycle, ctx.params)
 
 
 def throttle_mpc(ctx: ControllerContext) -> Controller:
@@ -184,9 +195,12 @@ def _mvem() -> Plant:
     return build_powertrain("mvem")
 
 
-#: Controller name -> factory.
+#: Controller name -> factory. ``"thesis"`` is the Table 3.3 baseline under the name that
+#: sets it apart from ``"production"``; ``"baseline"`` stays the same controller.
 CONTROLLERS: dict[str, Callable[[ControllerContext], Controller]] = {
     "baseline": baseline,
+    "thesis": baseline,
+    "production": production,
     "throttle-mpc": throttle_mpc,
     "shift-mpc": shift_mpc,
     "dp": dp,

@@ -1,0 +1,497 @@
+"""A production-like 4-speed baseline: pedal-dependent shift lines, kickdown, early
+slip-controlled lock-up, all within the drivability constraints (issue 15).
+
+What a current 4-speed TCU calibration does, in contrast to the thesis' Table 3.3
+schedule (:class:`~ptctrl.controllers.baseline.BaselineController`, speed thresholds only,
+one-step lock-up above 55 km/h): the shift points move with the accelerator pedal (early
+upshifts at a light pedal, late ones at a heavy pedal), the downshift lines lie below the
+upshift lines (hysteresis), a pedal at the floor drops as many gears as the engine speed
+allows (kickdown), and the converter locks in 3rd and 4th as soon as the locked engine
+speed clears the constraint set's lugging limit, closing the slip with a ramped clutch
+capacity. The driver (:class:`~ptctrl.controllers.driver.Driver`, with the plant's road
+load as feed-forward) and the engine calibration are the thesis baseline's, so a
+comparison of the two measures the transmission control alone.
+
+The calibration is the ``[production_shift]`` and ``[production_lockup]`` tables of
+``ptctrl/data/params/sedan_calibration.toml`` (:class:`ProductionCalibration`).
+
+The slip-controlled engagement here is a capacity ramp of its own:
+:class:`ptctrl.mpc.lockup.LockupCommand`, the MPC's model-based slip controller, lives in
+the MPC layer (it needs the quasi-static model's converter map), which the controllers do
+not import.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ptctrl.controllers.baseline import EngineCalibration
+from ptctrl.controllers.drivability import DrivabilityConstraints, calibration_values
+from ptctrl.controllers.driver import Driver, DriverGains
+from ptctrl.cycles import DriveCycle
+from ptctrl.errors import ParameterError
+from ptctrl.plant.component import Component, Parameter
+from ptctrl.plant.driveline import AutomaticGearbox, RoadLoad, Tire
+from ptctrl.plant.library import IdealGear
+from ptctrl.sim.closed_loop import Action
+
+__all__ = [
+    "ProductionCalibration",
+    "ProductionController",
+    "SlipControlledLockup",
+    "overall_ratios",
+]
+
+_GEARS = (1, 2, 3, 4)
+
+
+def _declare(unit: str, doc: str, **bounds: Any) -> Parameter:
+    return Parameter(unit, None, doc=doc, **bounds)
+
+
+_SHIFT: dict[str, Parameter] = {
+    "pedal_light": _declare("1", "pedal up to which the light-pedal lines hold", lower=0.0),
+    "pedal_heavy": _declare("1", "pedal from which the heavy-pedal lines hold", upper=1.0),
+    **{
+        f"{kind}_{g}_{end}": _declare(
+            "m/s", f"{kind}shift line {g}<->{g + 1}, {end} pedal", positive=True
+        )
+        for kind in ("up", "down")
+        for g in (1, 2, 3)
+        for end in ("light", "heavy")
+    },
+    "kickdown_pedal": _declare("1", "pedal of a kickdown", positive=True, upper=1.0),
+    "pedal_filter": _declare("s", "time constant of the pedal the lines read", lower=0.0),
+    "min_dwell": _declare("s", "least time between two shifts", lower=0.0),
+    "reversal_dwell": _declare("s", "least time before a shift reverses the last", lower=0.0),
+    "upshift_margin": _declare("rad/s", "margin above the least speed after an upshift", lower=0.0),
+    "downshift_margin": _declare(
+        "rad/s", "margin below the largest speed after a downshift", lower=0.0
+    ),
+}
+
+_LOCKUP: dict[str, Parameter] = {
+    "lowest_gear": _declare("1", "lowest gear with lock-up", lower=1.0, upper=4.0),
+    "engage_margin": _declare(
+        "rad/s", "engage above the gear's least locked speed + this", lower=0.0
+    ),
+    "release_margin": _declare(
+        "rad/s", "release below the gear's least locked speed + this", lower=0.0
+    ),
+    "max_pedal": _declare("1", "largest filtered pedal of an engagement", lower=0.0),
+    "release_pedal": _declare("1", "filtered pedal above which the clutch releases", lower=0.0),
+    "after_shift": _declare("s", "no engagement this long after a shift", lower=0.0),
+    "capacity": _declare("N*m", "holding capacity once locked", positive=True),
+    "engage_start": _declare("N*m", "capacity at the start of an engagement", lower=0.0),
+    "engage_rate": _declare("1", "rise of the capacity while slipping [N*m/s]", positive=True),
+    "near_slip": _declare("rad/s", "slip within which the capacity holds the engine", lower=0.0),
+    "hold_margin": _declare("N*m", "capacity above the engine torque near the lock-in", lower=0.0),
+}
+
+
+@dataclass(frozen=True)
+class ProductionCalibration:
+    """The production baseline's shift map and lock-up calibration.
+
+    A shift line is a vehicle speed as a function of the (filtered) accelerator pedal:
+    its ``light`` value up to ``pedal_light``, its ``heavy`` value from ``pedal_heavy``,
+    linear in between. The shipped lines (km/h, light → heavy pedal) are upshifts 1→2
+    20 → 55, 2→3 32 → 90, 3→4 45 → 130 and downshifts 2→1 10 → 30, 3→2 22 → 60,
+    4→3 35 → 95: at a light pedal each upshift lands the engine near 1000–1200 rpm, at
+    full pedal near 4000–5000 rpm; each downshift line is 10–35 km/h below its upshift
+    line, so a cruise never sits between them.
+
+    Attributes
+    ----------
+    up_light, up_heavy
+        Upshift speeds k → k+1 (k = 1, 2, 3) at light and heavy pedal [m/s].
+    down_light, down_heavy
+        Downshift speeds k+1 → k (k = 1, 2, 3) at light and heavy pedal [m/s].
+    pedal_light, pedal_heavy
+        Pedal [1] up to which / from which the light / heavy lines hold.
+    kickdown_pedal
+        Pedal [1] (unfiltered) at which the map drops as many gears as allowed.
+    pedal_filter_s
+        Time constant of the first-order filter on the pedal the lines read [s] (the
+        driver's PI ripple does not move the shift points).
+    min_dwell_s
+        Least time between two shifts [s] (at least the constraint set's dwell is kept).
+    reversal_dwell_s
+        Least time before a shift in the other direction [s] (kickdown excepted).
+    upshift_margin, downshift_margin
+        Predicted turbine speed kept above the constraint set's least speed after an
+        upshift, below its largest after a downshift [rad/s].
+    lockup_lowest_gear
+        Lowest gear with lock-up (3: lock-up in 3rd and 4th).
+    lockup_engage_margin, lockup_release_margin
+        The clutch engages when the turbine speed exceeds the gear's least locked engine
+        speed plus the first, releases below it plus the second [rad/s].
+    lockup_max_pedal, lockup_release_pedal
+        Filtered pedal [1] up to which the clutch engages, above which it releases.
+    lockup_after_shift_s
+        No engagement this long after a shift [s].
+    lockup_capacity
+        Holding capacity once locked [N·m].
+    lockup_engage_start, lockup_engage_rate
+        Capacity at the start of an engagement [N·m] and its rise [N·m/s].
+    lockup_near_slip, lockup_hold_margin
+        Within ``lockup_near_slip`` [rad/s] of locking, the capacity is at least the engine
+        torque plus ``lockup_hold_margin`` [N·m], so that the clutch holds when it locks.
+    """
+
+    up_light: tuple[float, float, float]
+    up_heavy: tuple[float, float, float]
+    down_light: tuple[float, float, float]
+    down_heavy: tuple[float, float, float]
+    pedal_light: float
+    pedal_heavy: float
+    kickdown_pedal: float
+    pedal_filter_s: float
+    min_dwell_s: float
+    reversal_dwell_s: float
+    upshift_margin: float
+    downshift_margin: float
+    lockup_lowest_gear: int
+    lockup_engage_margin: float
+    lockup_release_margin: float
+    lockup_max_pedal: float
+    lockup_release_pedal: float
+    lockup_after_shift_s: float
+    lockup_capacity: float
+    lockup_engage_start: float
+    lockup_engage_rate: float
+    lockup_near_slip: float
+    lockup_hold_margin: float
+
+    def __post_init__(self) -> None:
+        if not self.pedal_light < self.pedal_heavy:
+            raise ParameterError("production_shift: pedal_light must be below pedal_heavy")
+        for k in range(3):
+            for end, up, down in (
+                ("light", self.up_light, self.down_light),
+                ("heavy", self.up_heavy, self.down_heavy),
+            ):
+                if not down[k] < up[k]:
+                    raise ParameterError(
+                        f"production_shift: down_{k + 1}_{end} must be below up_{k + 1}_{end}"
+                        " (hysteresis)"
+                    )
+
+    @classmethod
+    def from_parameters(cls, params: Mapping[str, float] | None = None) -> ProductionCalibration:
+        """The shipped calibration with overrides by path (``"production_shift.up_1_light"``,
+        SI units; other paths ignored).
+
+        Raises
+        ------
+        ParameterError
+            See :func:`~ptctrl.controllers.drivability.calibration_values`; a downshift line
+            not below its upshift line.
+        """
+        s = calibration_values("production_shift", _SHIFT, params)
+        lu = calibration_values("production_lockup", _LOCKUP, params)
+
+        def line(kind: str, end: str) -> tuple[float, float, float]:
+            return (s[f"{kind}_1_{end}"], s[f"{kind}_2_{end}"], s[f"{kind}_3_{end}"])
+
+        return cls(
+            up_light=line("up", "light"),
+            up_heavy=line("up", "heavy"),
+            down_light=line("down", "light"),
+            down_heavy=line("down", "heavy"),
+            pedal_light=s["pedal_light"],
+            pedal_heavy=s["pedal_heavy"],
+            kickdown_pedal=s["kickdown_pedal"],
+            pedal_filter_s=s["pedal_filter"],
+            min_dwell_s=s["min_dwell"],
+            reversal_dwell_s=s["reversal_dwell"],
+            upshift_margin=s["upshift_margin"],
+            downshift_margin=s["downshift_margin"],
+            lockup_lowest_gear=int(lu["lowest_gear"]),
+            lockup_engage_margin=lu["engage_margin"],
+            lockup_release_margin=lu["release_margin"],
+            lockup_max_pedal=lu["max_pedal"],
+            lockup_release_pedal=lu["release_pedal"],
+            lockup_after_shift_s=lu["after_shift"],
+            lockup_capacity=lu["capacity"],
+            lockup_engage_start=lu["engage_start"],
+            lockup_engage_rate=lu["engage_rate"],
+            lockup_near_slip=lu["near_slip"],
+            lockup_hold_margin=lu["hold_margin"],
+        )
+
+    def _line(self, light: float, heavy: float, pedal: float) -> float:
+        x = (pedal - self.pedal_light) / (self.pedal_heavy - self.pedal_light)
+        return light + float(np.clip(x, 0.0, 1.0)) * (heavy - light)
+
+    def upshift_speed(self, gear: int, pedal: float) -> float:
+        """Vehicle speed [m/s] above which ``gear`` (1–3) shifts up at ``pedal`` [1]."""
+        return self._line(self.up_light[gear - 1], self.up_heavy[gear - 1], pedal)
+
+    def downshift_speed(self, gear: int, pedal: float) -> float:
+        """Vehicle speed [m/s] below which ``gear`` (2–4) shifts down at ``pedal`` [1]."""
+        return self._line(self.down_light[gear - 2], self.down_heavy[gear - 2], pedal)
+
+
+def _declared(params: Mapping[str, float], path: str, cls: type[Component]) -> float:
+    name = path.split(".", 1)[1]
+    value = params.get(path, cls.parameter_declarations()[name].default)
+    if value is None:
+        raise ParameterError(f"{path}: no value given and no declared default")
+    return float(value)
+
+
+def overall_ratios(params: Mapping[str, float]) -> tuple[float, ...]:
+    """Turbine speed per vehicle speed in gears 1–4 [rad/s per m/s]: gear ratio × final
+    drive / rolling radius (``gearbox.ratio_k``, ``final_drive.ratio``, ``tire.r`` of
+    ``params``, or their declared defaults)."""
+    final = _declared(params, "final_drive.ratio", IdealGear)
+    radius = _declared(params, "tire.r", Tire)
+    return tuple(
+        _declared(params, f"gearbox.ratio_{g}", AutomaticGearbox) * final / radius for g in _GEARS
+    )
+
+
+@dataclass
+class SlipControlledLockup:
+    """Lock-up clutch engagement by a capacity ramp, release at once.
+
+    Engaging, the clutch slips (``slip_forward`` when the engine is faster than the turbine,
+    else ``slip_backward``) with a capacity rising from ``engage_start`` at ``engage_rate``:
+    the transmitted torque fades in and the slip closes over a few tenths of a second
+    instead of in one step. Within ``near_slip`` (plus one sample of the measured slip
+    change) of locking the capacity is at least the engine torque plus ``hold_margin``,
+    so that the clutch holds once the slip is zero; locked (slip below 0.2 rad/s), it is
+    ``capacity``. Releasing, the clutch opens in the same sample (before a shift).
+
+    Attributes
+    ----------
+    capacity, engage_start, engage_rate, near_slip, hold_margin
+        See :class:`ProductionCalibration` (``lockup_*``).
+    state
+        ``"open"``, ``"engaging"`` or ``"locked"``.
+    """
+
+    capacity: float
+    engage_start: float
+    engage_rate: float
+    near_slip: float
+    hold_margin: float
+    state: str = "open"
+    _t: float = -1e9
+    _last: tuple[float, float] = (-1e9, 0.0)
+
+    #: Signals read (engine speed and torque, turbine speed).
+    measurements = ("engine.w", "engine.torque_brake", "converter.w_t")
+
+    #: Slip [rad/s] below which the clutch counts as locked.
+    LOCKED_SLIP = 0.2
+
+    def reset(self) -> None:
+        self.state, self._t, self._last = "open", -1e9, (-1e9, 0.0)
+
+    @property
+    def engaged(self) -> bool:
+        """The clutch carries torque (engaging or locked)."""
+        return self.state != "open"
+
+    def command(
+        self, t: float, engage: bool, y: Mapping[str, float], modes: dict[str, str]
+    ) -> float:
+        """Capacity [N·m] for the request ``engage`` at ``t`` [s] from the measurements
+        ``y``; mode commands are written into ``modes``."""
+        slip = float(y["engine.w"]) - float(y["converter.w_t"])
+        h = t - self._last[0]
+        change = abs(slip - self._last[1]) if 0 < h < 0.5 else 0.0
+        self._last = (t, slip)
+        if not engage:
+            if self.state != "open":
+                modes["converter.lockup"] = "open"
+                self.state = "open"
+            return 0.0
+        if self.state == "open":
+            self.state, self._t = "engaging", t
+            modes["converter.lockup"] = "slip_forward" if slip >= 0 else "slip_backward"
+        if self.state == "engaging" and abs(slip) < self.LOCKED_SLIP:
+            self.state = "locked"
+        if self.state == "locked":
+            return self.capacity
+        cap = self.engage_start + self.engage_rate * (t - self._t)
+        if abs(slip) < self.near_slip + change:
+            cap = max(cap, abs(float(y["engine.torque_brake"])) + self.hold_margin)
+        return float(min(cap, self.capacity))
+
+
+@dataclass
+class ProductionController:
+    """Driver + pedal-dependent shift map with kickdown + early slip-controlled lock-up.
+
+    Follows the :class:`~ptctrl.sim.closed_loop.Controller` protocol (signal and input
+    names of :func:`ptctrl.powertrain.build_powertrain`). Every shift and engagement is
+    checked against ``constraints`` before it is commanded: an upshift only if the
+    turbine speed in the new gear clears the least engine speed after an upshift (plus
+    ``upshift_margin``), a downshift only if it stays below the largest after a downshift
+    (minus ``downshift_margin``), no shift within the dwell or beyond the shift rate, the
+    lock-up clutch only in ``lockup_lowest_gear`` and above, not within
+    ``lockup_after_shift_s`` of a shift, and released above the gear's least locked speed
+    plus ``lockup_release_margin`` (and before every shift).
+
+    Parameters
+    ----------
+    cycle
+        Reference trace.
+    mass
+        Vehicle mass [kg] for the driver's feed-forward.
+    road_load
+        ``(f0, f2)`` of the driver's feed-forward [N], [N·s²/m²].
+    ratios
+        Turbine speed per vehicle speed in gears 1–4 [rad/s per m/s]
+        (:func:`overall_ratios`).
+    calibration
+        Shift map and lock-up calibration (default: the shipped one).
+    constraints
+        The drivability constraint set it keeps (default: the shipped one).
+    gains, engine
+        Driver gains and engine calibration (the thesis baseline's by default).
+    """
+
+    cycle: DriveCycle
+    mass: float
+    road_load: tuple[float, float]
+    ratios: tuple[float, ...]
+    calibration: ProductionCalibration = field(
+        default_factory=ProductionCalibration.from_parameters
+    )
+    constraints: DrivabilityConstraints = field(default_factory=DrivabilityConstraints.default)
+    gains: DriverGains = field(default_factory=DriverGains)
+    engine: EngineCalibration = field(default_factory=EngineCalibration)
+    measurements: tuple[str, ...] = (
+        "vehicle.v",
+        *EngineCalibration.measurements,
+        *SlipControlledLockup.measurements,
+    )
+
+    def __post_init__(self) -> None:
+        self.driver = Driver(self.cycle, self.mass, self.road_load, self.gains)
+        c = self.calibration
+        self.lockup = SlipControlledLockup(
+            c.lockup_capacity,
+            c.lockup_engage_start,
+            c.lockup_engage_rate,
+            c.lockup_near_slip,
+            c.lockup_hold_margin,
+        )
+        self.reset(0.0)
+
+    @classmethod
+    def from_parameters(
+        cls,
+        cycle: DriveCycle,
+        params: Mapping[str, float],
+        *,
+        calibration: ProductionCalibration | None = None,
+        constraints: DrivabilityConstraints | None = None,
+    ) -> ProductionController:
+        """The controller for the car of ``params`` (powertrain parameters by path; the
+        driver's feed-forward uses the plant's :class:`~ptctrl.plant.driveline.RoadLoad`,
+        as the thesis baseline's); ``calibration`` and ``constraints`` default to the
+        shipped tables with the ``production_*.`` and ``drivability.`` paths of ``params``
+        as overrides."""
+        road = RoadLoad.from_parameters(params)
+        return cls(
+            cycle,
+            mass=road.m,
+            road_load=(road.f0, road.f2),
+            ratios=overall_ratios(params),
+            calibration=calibration or ProductionCalibration.from_parameters(params),
+            constraints=constraints or DrivabilityConstraints.from_parameters(params),
+        )
+
+    @property
+    def gear(self) -> int:
+        """The gear last commanded."""
+        return self._gear
+
+    def reset(self, t0: float) -> None:
+        self.driver.reset()
+        self.lockup.reset()
+        self._gear = 1
+        self._pedal: float | None = None
+        self._t_last: float | None = None
+        self._shifts: list[tuple[float, int]] = []  # (time, direction)
+
+    def _filtered_pedal(self, t: float, throttle: float) -> float:
+        tau = self.calibration.pedal_filter_s
+        if self._pedal is None or self._t_last is None:
+            self._pedal = throttle
+        else:
+            dt = max(t - self._t_last, 0.0)
+            alpha = dt / (tau + dt) if tau + dt > 0 else 1.0
+            self._pedal += alpha * (throttle - self._pedal)
+        self._t_last = t
+        return self._pedal
+
+    def target_gear(self, t: float, v: float, pedal: float, throttle: float) -> int:
+        """The gear the map and the constraints allow at ``t`` [s], vehicle speed ``v``
+        [m/s], filtered ``pedal`` and raw ``throttle`` [1] (the current gear when no shift
+        is allowed)."""
+        c, k = self.calibration, self.constraints
+        g = self._gear
+        if self._shifts:
+            t_last, d_last = self._shifts[-1]
+            if t - t_last < max(c.min_dwell_s, k.min_dwell_s):
+                return g
+        window = [s for s in self._shifts if s[0] > t - k.shift_rate_window_s]
+        if len(window) + 1 > k.max_shifts_per_window:
+            return g
+        kickdown = throttle >= c.kickdown_pedal
+        p = 1.0 if kickdown else pedal
+        w_down_max = k.w_downshift_max - c.downshift_margin
+        target = g
+        while target > 1 and v < c.downshift_speed(target, p):
+            if self.ratios[target - 2] * v > w_down_max:
+                break
+            target -= 1
+            if not kickdown:
+                break  # one gear at a time but for a kickdown
+        if target == g and g < 4 and v > c.upshift_speed(g, p):
+            if self.ratios[g] * v >= k.w_upshift_min + c.upshift_margin:
+                target = g + 1
+        if target != g and self._shifts and not kickdown:
+            t_last, d_last = self._shifts[-1]
+            if np.sign(target - g) != d_last and t - t_last < c.reversal_dwell_s:
+                return g
+        return target
+
+    def _want_lockup(self, t: float, v: float, pedal: float, shifting: bool) -> bool:
+        c, g = self.calibration, self._gear
+        if shifting or g < c.lockup_lowest_gear:
+            return False
+        if self._shifts and t - self._shifts[-1][0] < c.lockup_after_shift_s:
+            return False
+        w_locked = self.ratios[g - 1] * v  # engine speed once locked
+        floor = self.constraints.locked_min(g)
+        if self.lockup.engaged:
+            return w_locked > floor + c.lockup_release_margin and pedal <= c.lockup_release_pedal
+        return w_locked > floor + c.lockup_engage_margin and pedal <= c.lockup_max_pedal
+
+    def step(self, t: float, y: Mapping[str, float]) -> Action:
+        v = float(y["vehicle.v"])
+        throttle, brake = self.driver.pedals(t, v)
+        inputs = {"brake.command": brake, **self.engine.engine_inputs(throttle, y)}
+        pedal = self._filtered_pedal(t, throttle)
+        modes: dict[str, str] = {}
+        target = self.target_gear(t, v, pedal, throttle)
+        shifting = target != self._gear
+        if shifting:
+            modes["gearbox.gear"] = str(target)
+            modes["gearbox.phase"] = "slip_up" if target > self._gear else "slip_down"
+            self._shifts.append((t, int(np.sign(target - self._gear))))
+            self._gear = target
+        engage = self._want_lockup(t, v, pedal, shifting)
+        inputs["converter.lockup_capacity"] = self.lockup.command(t, engage, y, modes)
+        return Action(inputs, modes, {"gear": self._gear, "lockup": self.lockup.state})
