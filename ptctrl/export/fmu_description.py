@@ -20,34 +20,6 @@ if TYPE_CHECKING:
 _STRUCTURED_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 
 
-# -- units ----------------------------------------------------------------------------------
-def signal_unit(plant: Plant, path: str) -> str | None:
-    """SI unit of a state, algebraic variable, port variable or input of ``plant``.
-
-    ``"converter.w_p"`` (a declared variable), ``"converter.pump.w"`` (a flange's across
-    variable), ``"pump_torque.tau"`` (an input); ``None`` when the path declares none.
-    """
-    if path in plant.input_units:
-        return plant.input_units[path]
-    component, _, rest = path.partition(".")
-    comp = plant.components.get(component)
-    if comp is None:
-        return None
-    if rest in comp.variables:
-        return comp.variables[rest].unit
-    port_name, _, var = rest.partition(".")
-    port = comp.ports.get(port_name)
-    if port is None:
-        return None
-    if not var:
-        return getattr(port, "unit", None)
-    if var in ("w", "v"):
-        return getattr(port, "across_unit", None)
-    if var in ("tau", "f"):
-        return getattr(port, "through_unit", None)
-    return None
-
-
 def model_description(
     plant: Plant,
     model: FmuModel,
@@ -115,7 +87,7 @@ def model_description(
     declarations = {info.path: info.declaration for info in plant.parameters}
     units: dict[str, str | None] = {n: declarations[n].unit for n in model.parameters}
     for n in (*model.states, *model.inputs, *model.outputs):
-        units[n] = signal_unit(plant, n)
+        units[n] = plant.unit_of(n)
     for n in model.states:
         units[f"der({n})"] = _rate_unit(units[n])
     used = sorted({u for u in units.values() if u})

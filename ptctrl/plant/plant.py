@@ -259,6 +259,41 @@ class Plant:
             x[self.state_names.index(key)] = float(value)
         return x
 
+    def unit_of(self, path: str) -> str | None:
+        """SI unit of a state, algebraic variable, port, port variable or input.
+
+        Parameters
+        ----------
+        path
+            ``"converter.w_p"`` (a declared variable), ``"converter.pump.w"`` (a flange's
+            across variable; ``tau``/``f`` its through variable), ``"engine.fuel_rate"``
+            (a signal port), ``"pump_torque.tau"`` (an input).
+
+        Returns
+        -------
+        str or None
+            The declared unit, ``None`` when the path names nothing that declares one.
+        """
+        if path in self.input_units:
+            return self.input_units[path]
+        component, _, rest = path.partition(".")
+        comp = self.components.get(component)
+        if comp is None:
+            return None
+        if rest in comp.variables:
+            return comp.variables[rest].unit
+        port_name, _, var = rest.partition(".")
+        port = comp.ports.get(port_name)
+        if port is None:
+            return None
+        if not var:
+            return getattr(port, "unit", None)
+        if var in ("w", "v"):
+            return getattr(port, "across_unit", None)
+        if var in ("tau", "f"):
+            return getattr(port, "through_unit", None)
+        return None
+
     def __repr__(self) -> str:
         return (
             f"Plant({len(self.components)} components, {len(self.state_names)} states, "

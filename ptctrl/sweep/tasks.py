@@ -172,29 +172,6 @@ def _plant_variables(plant: Plant) -> dict[str, TaskVariable]:
     }
 
 
-def _path_unit(plant: Plant, path: str) -> str | None:
-    """SI unit of a state, algebraic variable, port variable or input of ``plant``."""
-    if path in plant.input_units:
-        return plant.input_units[path]
-    component, _, rest = path.partition(".")
-    comp = plant.components.get(component)
-    if comp is None:
-        return None
-    if rest in comp.variables:
-        return comp.variables[rest].unit
-    port_name, _, var = rest.partition(".")
-    port = comp.ports.get(port_name)
-    if port is None:
-        return None
-    if not var:
-        return getattr(port, "unit", None)
-    if var in ("w", "v"):
-        return getattr(port, "across_unit", None)
-    if var in ("tau", "f"):
-        return getattr(port, "through_unit", None)
-    return None
-
-
 class ConverterCharacteristicTask(SweepTask):
     """Stall TR and K, coupling point and peak efficiency of the converter per case."""
 
@@ -330,7 +307,7 @@ class OperatingPointTask(SweepTask):
     def variables(self) -> dict[str, TaskVariable]:
         out = _plant_variables(self.plant)
         for name in self.hold:
-            out[name] = TaskVariable(_path_unit(self.plant, name), "held state or input")
+            out[name] = TaskVariable(self.plant.unit_of(name), "held state or input")
         return out
 
     def outputs(self) -> tuple[str, ...]:
