@@ -19,11 +19,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ptctrl.buffered import BufferedFunction
 from ptctrl.cache import compiler_available, jit_function, jit_integrator
 from ptctrl.errors import SimulationError
 from ptctrl.plant.dae import ModeDae
 from ptctrl.plant.plant import Plant
-from ptctrl.sim.buffered import BufferedFunction
 from ptctrl.sim.options import Event, SolverOptions
 
 __all__ = ["Simulator"]

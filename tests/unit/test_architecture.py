@@ -22,7 +22,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[2] / "ptctrl"
 
 #: Base modules: below the plant, importable from anywhere.
-BASE = frozenset({"", "errors", "units", "cache", "progress", "cycles", "data"})
+BASE = frozenset({"", "errors", "units", "cache", "progress", "cycles", "data", "buffered"})
 
 #: Which units (the first name under ``ptctrl.``) each unit may import, besides itself.
 #: Read bottom-up, this is the README's architecture table.
@@ -32,6 +32,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     "units": frozenset({"errors"}),
     "cache": frozenset({"errors", "progress"}),
     "progress": frozenset({"errors"}),
+    "buffered": frozenset(),
     "data": frozenset(),
     "cycles": frozenset({"errors", "units", "data"}),
     "plant": BASE,

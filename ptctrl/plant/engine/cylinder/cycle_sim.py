@@ -34,6 +34,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ptctrl.buffered import BufferedFunction
 from ptctrl.cache import cached_jit_function, compiler_available, jit_options
 from ptctrl.errors import ParameterError
 from ptctrl.plant.engine import gas
@@ -272,19 +273,15 @@ class CycleResolvedEngine:
             self._cc_flat = ca.Function("cc_flat", [y, u], [flat])
             self._cc_shapes = [o.shape for o in outs]
             self._make_layout()
-            self._cc_buffers = _buffers(self._cc_flat, ("y", "u"), ("out",))
-            self._window_buffers = _buffers(self._window, ("y", "tab", "c"), ("y_end", "rec"))
+            self._cc_call = BufferedFunction(self._cc_flat)
+            self._window_call = BufferedFunction(self._window)
             self.compile_time_s += self.model.compile_time_s
         return self._window
 
     # -- simulation ---------------------------------------------------------------------
     def _closed_cycle(self, y: np.ndarray, spark: float, phi: float) -> dict[str, Any]:
         """Latch a cylinder at the state ``y`` and run its closed cycle (one CasADi call)."""
-        cc = self._cc_buffers
-        cc["y"][:] = y
-        cc["u"][0], cc["u"][1] = spark, phi
-        cc["eval"]()
-        flat = cc["out"]
+        (flat,) = self._cc_call(y, np.array([spark, phi]))
         lay = self._layout
         th0, th1 = flat[lay["angles"]]
         # pressure samples of the three phases (each phase's last sample is the next one's
@@ -441,7 +438,8 @@ class CycleResolvedEngine:
         i_m_in, i_m_out, i_T, i_p = ci["m_in"], ci["m_out"], ci["T_exhaust"], ci["p_peak"]
         i_th, i_egr = ci["throttle"], ci["egr_area"]
         f_spark, f_phi, f_th, f_egr = sig["spark"], sig["phi"], sig["throttle"], sig["egr"]
-        wb = self._window_buffers
+        # the window records a (signals x steps) matrix: its column-major values as rows
+        n_rec, n_steps = self._window_call.function.size_out(1)
         while y[0] < t_final - 1e-12:
             slot = k % 4
             t = float(y[0])
@@ -455,11 +453,8 @@ class CycleResolvedEngine:
             consts[i_T], consts[i_p] = T_exh.mean(), p_pk.mean()
             consts[i_th], consts[i_egr] = f_th(t), f_egr(t)
             tables = np.concatenate((comp["table"], exp_["table"]))
-            wb["tab"][:] = tables[crank_window.TABLE_INDEX_T]
-            wb["y"][:], wb["c"][:] = y, consts
-            wb["eval"]()
-            records.append(wb["rec"].copy())
-            y = wb["y_end"].copy()
+            y, rec_steps = self._window_call(y, tables[crank_window.TABLE_INDEX_T], consts)
+            records.append(rec_steps.reshape(n_steps, n_rec))
             if not (y[1] > 0 and np.isfinite(y).all()):
                 raise ParameterError(
                     f"engine stopped or diverged at t = {t:.4f} s (w = {y[1]:.3g} rad/s)"
@@ -497,26 +492,6 @@ class CycleResolvedEngine:
             self.compile_time_s,
             {"windows": k, "emissions": self.emissions},
         )
-
-
-def _buffers(fn: ca.Function, args: tuple[str, ...], results: tuple[str, ...]) -> dict[str, Any]:
-    """numpy arrays wired to ``fn``'s inputs and outputs: ``out["eval"]()`` evaluates in
-    place, without converting to and from DM (which costs tens of µs per call).
-
-    A CasADi matrix is column-major, so an ``r × c`` argument is the numpy array of shape
-    ``(c, r)`` (row j = column j), scalars and vectors have shape ``(n,)``.
-    """
-    buf, evaluate = fn.buffer()
-    out: dict[str, Any] = {"eval": evaluate, "_buf": buf}
-    for i, name in enumerate(args):
-        r, c = fn.size_in(i)
-        out[name] = np.zeros(r * c) if c == 1 else np.zeros((c, r))
-        buf.set_arg(i, memoryview(out[name]))
-    for i, name in enumerate(results):
-        r, c = fn.size_out(i)
-        out[name] = np.zeros(r * c) if c == 1 else np.zeros((c, r))
-        buf.set_res(i, memoryview(out[name]))
-    return out
 
 
 @functools.lru_cache(maxsize=64)

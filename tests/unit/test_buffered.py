@@ -4,7 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ptctrl.sim.buffered import BufferedFunction
+from ptctrl.buffered import BufferedFunction
 
 
 def _function() -> ca.Function:

@@ -6,6 +6,9 @@ calls its integrator and its guard observation several times per event, and the
 crank-angle engine has a dozen events per engine cycle, so that conversion used to cost
 as much as the integration itself. :meth:`casadi.Function.buffer` evaluates on numpy
 memory directly, for a few µs.
+
+A base module (it imports nothing of ptctrl), so that the plant's crank-angle engine
+(closed cycle and crank window per cylinder event) and the simulator share it.
 """
 
 from __future__ import annotations
