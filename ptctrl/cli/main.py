@@ -39,6 +39,10 @@ exit codes:
   2  usage error: a malformed or out-of-range option (one line naming the option)
   3  internal error (a bug: set PTCTRL_DEBUG=1 for the traceback)
 
+examples:
+  ptctrl params show honda_crv_converter
+  ptctrl study list
+
 run 'ptctrl <command> --help' for a command's options and an example.
 """
 
