@@ -398,7 +398,7 @@ def check_drivability(
     # shifts between forward gears
     idx = np.flatnonzero((gear[1:] != gear[:-1]) & (gear[1:] > 0) & (gear[:-1] > 0)) + 1
     direction = np.sign(gear[idx] - gear[idx - 1])
-    for k, i in enumerate(idx):
+    for k, i in enumerate(int(j) for j in idx):
         later = np.flatnonzero(engaged[i:])
         end = i + int(later[0]) if later.size else n - 1
         if end == i and tr.phase is None:
