@@ -114,7 +114,10 @@ def nlp_derivatives(tr: Transcription, *, jit: bool = True) -> NlpDerivatives:
         ca.mtimes(Jr[:, k * nV : (k + 1) * nV].T, r[:, k]) + Jc[:, k * nV : (k + 1) * nV].T
         for k in range(N)
     ]
-    grad = ca.vertcat(*grads, ca.mtimes(JrN.T, rN))
+    # dense: CasADi's IPOPT interface copies a sparse gradient into IPOPT's dense array
+    # without zeroing the structural zeros, which then hold leftover memory (the same
+    # solve gave different iterates from run to run)
+    grad = ca.densify(ca.vertcat(*grads, ca.mtimes(JrN.T, rN)))
     X_next = ca.reshape(ca.vertcat(x[nV:], ca.MX.zeros(nU)), nV, N)[:nX, :]
     g = ca.vec(ca.vertcat(Xn - X_next, h))
     A_vals = ca.vertcat(ca.vec(JF.T), ca.vec(Jh.T), -1.0)
