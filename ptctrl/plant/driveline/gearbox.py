@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ptctrl.plant.component import Component, Equations, Mode, Parameter
-from ptctrl.plant.connectors import Flange
+from ptctrl.plant.library.mechanical import gear_pair
 
 __all__ = ["AutomaticGearbox"]
 
@@ -88,19 +88,6 @@ class AutomaticGearbox(Component):
         """Efficiency parameter of ``gear``."""
         return getattr(self, f"efficiency_{gear}")
 
-    def _drive_torque(self, a: Flange) -> ca.SX:
-        """Input torque in the direction of rotation, faded out below ``w_band``: positive
-        while the input drives. At a standstill the power is zero either way, so the
-        direction is kept there instead of chattering with every speed oscillation."""
-        return a.tau * a.w / ca.sqrt(a.w**2 + self.w_band**2)
-
-    def _effective(self, efficiency: ca.SX, a: Flange) -> ca.SX:
-        """Efficiency faded to 1 below ``w_band``: the loss power ``(1 − η)·P`` vanishes at
-        a standstill anyway, and a torque ratio that jumps between ``η·n`` and ``n/η`` as
-        the (zero) power changes sign would make a car held at rest in gear chatter."""
-        fade = a.w**2 / (a.w**2 + self.w_band**2)
-        return 1 - (1 - efficiency) * fade
-
     def equations(self, eq: Equations) -> None:
         a, b = self.flange_a, self.flange_b
         gear, phase = eq.modes["gear"], eq.modes["phase"]
@@ -111,13 +98,8 @@ class AutomaticGearbox(Component):
         n, eff = self.gear_ratio(gear), self.gear_efficiency(gear)
         eq.add(self.ratio.sym - n)
         if phase == "engaged":
-            eq.rigid(a.w, b.w, n)
-            if eq.modes["power_flow"] == "forward":
-                eq.add(b.tau + self._effective(eff, a) * n * a.tau)
-                eq.guard(self._drive_torque(a) + self.torque_band, "power_flow", "reverse")
-            else:
-                eq.add(a.tau + self._effective(eff, a) * b.tau / n)
-                eq.guard(self.torque_band - self._drive_torque(a), "power_flow", "forward")
+            # the engaged gear is an ideal gear pair whose efficiency acts both ways
+            gear_pair(eq, a, b, n, eff, eff, self.torque_band, self.w_band)
         else:
             cap = self.shift_capacity
             slip = a.w / n - b.w

@@ -11,7 +11,16 @@ import casadi as ca
 from ptctrl.plant.component import Component, Equations, Mode, Parameter
 from ptctrl.plant.connectors import Flange
 
-__all__ = ["BearingFriction", "Fixed", "IdealGear", "Inertia", "SpringDamper"]
+__all__ = [
+    "BearingFriction",
+    "Fixed",
+    "IdealGear",
+    "Inertia",
+    "SpringDamper",
+    "drive_torque",
+    "faded_efficiency",
+    "gear_pair",
+]
 
 
 class Fixed(Component):
@@ -92,29 +101,70 @@ class IdealGear(Component):
         self.flange_a = self.add_flange("flange_a")
         self.flange_b = self.add_flange("flange_b")
 
-    def _drive_torque(self, a: Flange) -> ca.SX:
-        """Input torque in the direction of rotation, faded out below ``w_band``: positive
-        while the input drives. At a standstill the power is zero either way, so the
-        direction is kept there instead of chattering with every speed oscillation."""
-        return a.tau * a.w / ca.sqrt(a.w**2 + self.w_band**2)
-
-    def _effective(self, efficiency: ca.SX, a: Flange) -> ca.SX:
-        """Efficiency faded to 1 below ``w_band``: the loss power ``(1 − η)·P`` vanishes at
-        a standstill anyway, and a torque ratio that jumps between ``η·n`` and ``n/η`` as
-        the (zero) power changes sign would make a car held at rest in gear chatter."""
-        fade = a.w**2 / (a.w**2 + self.w_band**2)
-        return 1 - (1 - efficiency) * fade
-
     def equations(self, eq: Equations) -> None:
         a, b = self.flange_a, self.flange_b
-        eq.rigid(a.w, b.w, self.ratio)
-        if eq.modes["power_flow"] == "forward":
-            eq.add(b.tau + self._effective(self.efficiency_forward, a) * self.ratio * a.tau)
-            eq.guard(self._drive_torque(a) + self.torque_band, "power_flow", "reverse")
-        else:
-            eq.add(a.tau + self._effective(self.efficiency_reverse, a) * b.tau / self.ratio)
-            eq.guard(self.torque_band - self._drive_torque(a), "power_flow", "forward")
+        gear_pair(
+            eq,
+            a,
+            b,
+            self.ratio,
+            self.efficiency_forward,
+            self.efficiency_reverse,
+            self.torque_band,
+            self.w_band,
+        )
         eq.energy(dissipated=a.tau * a.w + b.tau * b.w)
+
+
+def gear_pair(
+    eq: Equations,
+    a: Flange,
+    b: Flange,
+    ratio: ca.SX,
+    efficiency_forward: ca.SX,
+    efficiency_reverse: ca.SX,
+    torque_band: ca.SX,
+    w_band: ca.SX,
+) -> None:
+    """Equations of a rigid gear pair ``w_a = ratio · w_b`` in its ``power_flow`` mode.
+
+    Mode ``forward`` (power in at ``a``): ``τ_b = −η_f·ratio·τ_a``; ``reverse``:
+    ``τ_a = −η_r·τ_b/ratio``. The guards switch on the input torque in the direction of
+    rotation (:func:`drive_torque`) with the hysteresis ``torque_band``; the efficiencies
+    are faded to 1 below ``w_band`` (:func:`faded_efficiency`). Shared by
+    :class:`IdealGear` and an engaged gear of the automatic gearbox.
+
+    Parameters
+    ----------
+    eq
+        The component's equations (its modes must declare ``power_flow``).
+    a, b
+        Input and output flange.
+    ratio, efficiency_forward, efficiency_reverse, torque_band, w_band
+        The gear's parameters (symbols or expressions).
+    """
+    eq.rigid(a.w, b.w, ratio)
+    if eq.modes["power_flow"] == "forward":
+        eq.add(b.tau + faded_efficiency(efficiency_forward, a, w_band) * ratio * a.tau)
+        eq.guard(drive_torque(a, w_band) + torque_band, "power_flow", "reverse")
+    else:
+        eq.add(a.tau + faded_efficiency(efficiency_reverse, a, w_band) * b.tau / ratio)
+        eq.guard(torque_band - drive_torque(a, w_band), "power_flow", "forward")
+
+
+def drive_torque(a: Flange, w_band: ca.SX) -> ca.SX:
+    """Input torque in the direction of rotation, faded out below ``w_band``: positive
+    while the input drives. At a standstill the power is zero either way, so the
+    direction is kept there instead of chattering with every speed oscillation."""
+    return a.tau * a.w / ca.sqrt(a.w**2 + w_band**2)
+
+
+def faded_efficiency(efficiency: ca.SX, a: Flange, w_band: ca.SX) -> ca.SX:
+    """Efficiency faded to 1 below ``w_band``: the loss power ``(1 − η)·P`` vanishes at
+    a standstill anyway, and a torque ratio that jumps between ``η·n`` and ``n/η`` as
+    the (zero) power changes sign would make a car held at rest in gear chatter."""
+    fade = a.w**2 / (a.w**2 + w_band**2)
+    return 1 - (1 - efficiency) * fade
 
 
 class SpringDamper(Component):
