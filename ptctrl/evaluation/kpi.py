@@ -82,6 +82,8 @@ class MpcKpis(CycleKpis):
                 "speed_rms_error_kmh": self.speed_rms_error_kmh,
                 "speed_max_error_kmh": self.speed_max_error_kmh,
                 "jerk_rms_m_s3": self.jerk_rms_m_s3,
+                "throttle_tv_per_s": self.throttle_tv_per_s,
+                "brake_tv_per_s": self.brake_tv_per_s,
                 "shifts": self.shifts,
                 "time_in_gear_s": dict(self.time_in_gear_s),
                 "solve_ms": dict(self.solve_ms),

@@ -10,7 +10,7 @@ from ptctrl.cycles import DriveCycle
 from ptctrl.sim.closed_loop import ClosedLoopResult
 from ptctrl.units import m_s_to_kmh
 
-__all__ = ["FUEL_DENSITY", "FUEL_RATE", "CycleKpis", "cycle_kpis"]
+__all__ = ["FUEL_DENSITY", "FUEL_RATE", "CycleKpis", "cycle_kpis", "total_variation_per_s"]
 
 #: Gasoline density [kg/L] for volumetric consumption.
 FUEL_DENSITY = 0.745
@@ -36,6 +36,11 @@ class CycleKpis:
     energy_balance_residual: float
     wall_time_s: float
     real_time_factor: float
+    #: Total variation of the throttle and brake commands per second of cycle,
+    #: Σ|u[k+1] − u[k]| / duration [1/s] (:func:`total_variation_per_s`): it grows when
+    #: an input chatters or spikes, at equal tracking.
+    throttle_tv_per_s: float
+    brake_tv_per_s: float
 
     def to_dict(self) -> dict[str, float | int | str]:
         return asdict(self)
@@ -43,6 +48,17 @@ class CycleKpis:
 
 def _integral(t: np.ndarray, y: np.ndarray) -> float:
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def total_variation_per_s(t: np.ndarray, u: np.ndarray) -> float:
+    """Total variation of the sampled input ``u(t)`` per second, Σ|Δu| / (t_end − t_0) [1/s].
+
+    A held (zero-order) command is varied only at its samples, so the sum over the samples
+    is its total variation; 0 for a run shorter than one sample.
+    """
+    t, u = np.asarray(t, float), np.asarray(u, float)
+    span = float(t[-1] - t[0]) if t.size else 0.0
+    return float(np.sum(np.abs(np.diff(u))) / span) if span > 0 else 0.0
 
 
 def cycle_kpis(run: ClosedLoopResult, cycle: DriveCycle) -> CycleKpis:
@@ -74,4 +90,6 @@ def cycle_kpis(run: ClosedLoopResult, cycle: DriveCycle) -> CycleKpis:
         energy_balance_residual=res.energy_balance().residual,
         wall_time_s=res.wall_time_s,
         real_time_factor=res.real_time_factor,
+        throttle_tv_per_s=total_variation_per_s(t, res["engine.throttle"]),
+        brake_tv_per_s=total_variation_per_s(t, res["brake.command"]),
     )

@@ -1,9 +1,14 @@
-"""Closed-loop report: KPI table, trajectories and solve-time histogram of cycle runs."""
+"""Closed-loop report: KPI table, trajectories, input chatter and step-time histogram.
+
+:func:`write_closed_loop_report` writes ``index.html`` (self-contained) and ``kpis.json``
+(every KPI of the table, the step-time percentiles the page shows and the throttle spikes
+it lists) for runs of several controllers on one cycle.
+"""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -13,7 +18,13 @@ from ptctrl.powertrain.runs import CycleRun
 from ptctrl.reports.html import HtmlPage
 from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
-__all__ = ["write_closed_loop_report"]
+__all__ = [
+    "SPIKE_STEP",
+    "input_spikes",
+    "spike_clusters",
+    "step_time_percentiles_ms",
+    "write_closed_loop_report",
+]
 
 _KPI_ROWS = (
     ("fuel_l_per_100km", "fuel [L/100 km]"),
@@ -22,44 +33,177 @@ _KPI_ROWS = (
     ("speed_max_error_kmh", "speed max error [km/h]"),
     ("within_2kmh_fraction", "time within ±2 km/h [1]"),
     ("jerk_rms_m_s3", "jerk RMS [m/s³]"),
+    ("throttle_tv_per_s", "throttle total variation [1/s]"),
+    ("brake_tv_per_s", "brake total variation [1/s]"),
     ("shifts", "shifts"),
     ("energy_balance_residual", "energy balance residual [1]"),
-    ("real_time_factor", "real-time factor [x]"),
+    ("real_time_factor", "real-time factor (simulated / wall time) [1]"),
 )
+
+#: A single-sample spike: the input steps by more than this (fraction of full pedal) and
+#: steps back at the next sample [1].
+SPIKE_STEP = 0.02
+
+#: Spikes closer than this to each other form one chatter interval [s].
+CHATTER_GAP_S = 2.0
+
+#: Step-time percentiles shown in the table and written to kpis.json.
+_PERCENTILES = (50, 95, 99)
+
+
+def input_spikes(t: np.ndarray, u: np.ndarray, step: float = SPIKE_STEP) -> np.ndarray:
+    """Times of single-sample spikes of the sampled input ``u(t)``.
+
+    A spike at sample ``k``: ``u`` moves by more than ``step`` from ``k-1`` to ``k`` and by
+    more than ``step`` back from ``k`` to ``k+1``, landing within half the smaller move of
+    where it started (an excursion that the next sample undoes, not a trend).
+    """
+    t, u = np.asarray(t, float), np.asarray(u, float)
+    if u.size < 3:
+        return np.zeros(0)
+    a, b = np.diff(u)[:-1], np.diff(u)[1:]
+    small = np.minimum(np.abs(a), np.abs(b))
+    hit = (a * b < 0) & (small > step) & (np.abs(a + b) < 0.5 * small)
+    return t[1:-1][hit]
+
+
+def spike_clusters(
+    times: Sequence[float] | np.ndarray, gap: float = CHATTER_GAP_S
+) -> list[tuple[float, float, int]]:
+    """Group spike ``times`` closer than ``gap`` [s]: ``(first, last, count)`` per group."""
+    groups: list[list[float]] = []
+    for x in sorted(float(v) for v in times):
+        if groups and x - groups[-1][-1] <= gap:
+            groups[-1].append(x)
+        else:
+            groups.append([x])
+    return [(g[0], g[-1], len(g)) for g in groups]
+
+
+def step_time_percentiles_ms(run: CycleRun) -> dict[str, float]:
+    """``{"step_ms_p50", "step_ms_p95", "step_ms_p99", "step_ms_max"}`` of the controller's
+    step calls [ms]."""
+    ms = np.asarray(run.run.step_time_s, float) * 1e3
+    out = {f"step_ms_p{q}": float(np.percentile(ms, q)) for q in _PERCENTILES}
+    out["step_ms_max"] = float(np.max(ms))
+    return out
+
+
+def _spikes(run: CycleRun) -> np.ndarray:
+    res = run.run.result
+    return input_spikes(res.t, res["engine.throttle"])
 
 
 def _comparison_figure(runs: Mapping[str, CycleRun]):  # type: ignore[no-untyped-def]
-    fig, ax = plt.subplots(4, 1, sharex=True, figsize=(9, 9))
+    fig, ax = plt.subplots(4, 1, sharex=True, figsize=(9, 9.4))
     first = next(iter(runs.values()))
     ax[0].plot(first.cycle.time, first.cycle.speed_kmh, "k--", lw=1, label="cycle")
-    for name, run in runs.items():
+    for k, (name, run) in enumerate(runs.items()):
         res = run.run.result
-        ax[0].plot(res.t, m_s_to_kmh(res["vehicle.v"]), lw=1.1, label=name)
-        ax[1].step(res.t, res.mode("gearbox.gear"), where="post", label=name)
-        ax[2].plot(res.t, res["engine.throttle"], lw=1.0, label=name)
-        ax[3].plot(res.t, rad_s_to_rpm(res["engine.w"]), lw=1.0, label=name)
-    for a, label in zip(ax, ("speed [km/h]", "gear", "throttle [1]", "engine [rpm]"), strict=True):
+        color = f"C{k}"
+        ax[0].plot(res.t, m_s_to_kmh(res["vehicle.v"]), color=color, lw=1.1, label=name)
+        ax[1].step(res.t, res.mode("gearbox.gear"), color=color, where="post")
+        ax[2].plot(res.t, res["engine.throttle"], color=color, lw=1.0)
+        spikes = _spikes(run)
+        if spikes.size:
+            ax[2].plot(
+                spikes,
+                np.interp(spikes, res.t, res["engine.throttle"]),
+                "v",
+                color=color,
+                ms=5,
+                mfc="none",
+                label=f"{name}: single-sample spike",
+            )
+        ax[3].plot(res.t, rad_s_to_rpm(res["engine.w"]), color=color, lw=1.0)
+    labels = ("vehicle speed [km/h]", "gear [-]", "throttle [1]", "engine speed [rpm]")
+    for a, label in zip(ax, labels, strict=True):
         a.set_ylabel(label)
         a.grid(True, alpha=0.3)
-    ax[0].legend(loc="upper right", fontsize=8)
     ax[-1].set_xlabel("time [s]")
+    # the legends sit above the axes they explain, never on a trace
+    ax[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=len(runs) + 1, fontsize=8)
+    if ax[2].get_legend_handles_labels()[0]:
+        ax[2].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, fontsize=8)
     fig.tight_layout()
     return fig
 
 
 def _solve_time_figure(runs: Mapping[str, CycleRun]):  # type: ignore[no-untyped-def]
-    fig, ax = plt.subplots(figsize=(7, 3.2))
+    """Histogram on a logarithmic time axis: the baseline's microseconds and the MPC's
+    milliseconds are decades apart, and one slow sample must not squash the bars."""
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    all_ms = np.concatenate([np.asarray(r.run.step_time_s, float) * 1e3 for r in runs.values()])
+    positive = all_ms[all_ms > 0]
+    lo, hi = (positive.min(), positive.max()) if positive.size else (1e-3, 1.0)
+    bins = np.geomspace(lo / 1.1, hi * 1.1, 60)
     for name, run in runs.items():
-        ms = run.run.step_time_s * 1e3
-        ax.hist(ms, bins=40, alpha=0.6, label=f"{name} (p99 {np.percentile(ms, 99):.2f} ms)")
+        ms = np.clip(np.asarray(run.run.step_time_s, float) * 1e3, bins[0], None)
+        ax.hist(ms, bins=bins, alpha=0.6, label=f"{name} (p95 {np.percentile(ms, 95):.3g} ms)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
     ax.set_xlabel("controller step time [ms]")
-    ax.set_ylabel("samples")
-    ax.legend(fontsize=8)
+    ax.set_ylabel("samples [count]")
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=len(runs))
     fig.tight_layout()
     return fig
 
 
-def write_closed_loop_report(runs: Mapping[str, CycleRun], out_dir: Path) -> Path:
+def _histogram_caption(runs: Mapping[str, CycleRun]) -> str:
+    parts = []
+    for name, run in runs.items():
+        s = np.asarray(run.run.step_time_s, float)
+        p = step_time_percentiles_ms(run)
+        slow = int(np.sum(s * 1e3 > 10.0 * p["step_ms_p95"]))
+        k = int(np.argmax(s))
+        parts.append(
+            f"{name}: {slow} of {s.size} samples above 10 × its p95, the slowest "
+            f"{p['step_ms_max']:.3g} ms (sample {k} at t = {run.run.result.t[k]:.1f} s)"
+        )
+    return (
+        "Histogram of controller step times on logarithmic axes (both counts and times), so "
+        "that every controller's bars show and a slow sample does not stretch the range. "
+        + "; ".join(parts)
+        + ". A first sample can include compilation and solver set-up."
+    )
+
+
+def _chatter_text(runs: Mapping[str, CycleRun]) -> list[str]:
+    """One paragraph per controller: throttle total variation and where it spikes."""
+    out = []
+    tv = {n: r.kpis.throttle_tv_per_s for n, r in runs.items()}
+    calm = min(tv.values())
+    for name, run in runs.items():
+        spikes = _spikes(run)
+        text = (
+            f"{name}: throttle total variation {tv[name]:.3f} /s"
+            + (f" ({tv[name] / calm:.2f} × the lowest)" if calm > 0 and len(runs) > 1 else "")
+            + f", brake {run.kpis.brake_tv_per_s:.3f} /s. "
+        )
+        if not spikes.size:
+            text += "No single-sample throttle spike."
+        else:
+            clusters = spike_clusters(spikes)
+            chatter = [c for c in clusters if c[2] >= 3]
+            single = [c for c in clusters if c[2] < 3]
+            text += f"{spikes.size} single-sample throttle spike(s)"
+            if chatter:
+                text += "; it chatters at " + ", ".join(
+                    f"{a:.1f}–{b:.1f} s ({n} spikes)" for a, b, n in chatter
+                )
+            if single:
+                times = [x for x in spikes if any(a <= x <= b for a, b, _ in single)]
+                text += "; isolated spikes at " if chatter else " at "
+                text += ", ".join(f"{x:.1f}" for x in times) + " s"
+            text += " (marked ▽ on the throttle trace)."
+        out.append(text)
+    return out
+
+
+def write_closed_loop_report(
+    runs: Mapping[str, CycleRun], out_dir: Path, *, index: str | None = None
+) -> Path:
     """Write ``out_dir/index.html`` and ``out_dir/kpis.json`` comparing controller runs.
 
     Parameters
@@ -68,48 +212,66 @@ def write_closed_loop_report(runs: Mapping[str, CycleRun], out_dir: Path) -> Pat
         Controller name -> run of the same cycle.
     out_dir
         Output folder (created).
+    index
+        Link back to a parent page (relative to ``out_dir``), e.g. the demo's index.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     names = list(runs)
     cycle = next(iter(runs.values())).cycle
-    page = HtmlPage(f"Closed loop on {cycle.name}")
-    page.paragraph(
-        f"{len(names)} controller(s) drive the nonlinear powertrain over {cycle.name} "
-        f"({cycle.duration:.0f} s, {cycle.distance / 1e3:.2f} km). The controllers are sampled "
-        "with a zero-order hold; every figure below is drawn from the recorded runs."
-    )
-    page.heading("Key figures")
-    rows = []
-    for key, label in _KPI_ROWS:
-        rows.append([label, *[getattr(runs[n].kpis, key) for n in names]])
-    for q in (50, 95, 99):
-        rows.append(
-            [
-                f"step time p{q} [ms]",
-                *[float(np.percentile(runs[n].run.step_time_s, q) * 1e3) for n in names],
-            ]
-        )
-    page.table(["", *names], rows)
-    page.heading("Trajectories")
-    fig = _comparison_figure(runs)
-    page.figure(fig, "speed, gear, throttle and engine speed")
-    plt.close(fig)
-    page.heading("Controller step time")
-    fig = _solve_time_figure(runs)
-    page.figure(fig, "histogram of controller step times")
-    plt.close(fig)
+    timing = {n: step_time_percentiles_ms(runs[n]) for n in names}
+    spikes = {n: _spikes(runs[n]) for n in names}
     (out_dir / "kpis.json").write_text(
         json.dumps(
             {
                 n: runs[n].kpis.to_dict()
+                | timing[n]
                 | {
-                    "step_ms_p50": float(np.percentile(runs[n].run.step_time_s, 50) * 1e3),
-                    "step_ms_p99": float(np.percentile(runs[n].run.step_time_s, 99) * 1e3),
+                    "throttle_spikes": int(spikes[n].size),
+                    "throttle_spike_times_s": [float(x) for x in spikes[n]],
                 }
                 for n in names
             },
             indent=2,
         )
     )
+
+    page = HtmlPage(f"Closed loop on {cycle.name}")
+    if index is not None:
+        page.back_link(index)
+    page.paragraph(
+        f"{len(names)} controller(s) drive the nonlinear powertrain over {cycle.name} "
+        f"({cycle.duration:.0f} s, {cycle.distance / 1e3:.2f} km). The controllers are sampled "
+        "with a zero-order hold; every figure below is drawn from the recorded runs. "
+        "Real-time factor: simulated time divided by the wall time of the run (above 1: "
+        "faster than real time)."
+    )
+    page.link("kpis.json", "kpis.json: every key figure below, per controller")
+    page.heading("Key figures")
+    rows: list[list[object]] = []
+    for key, label in _KPI_ROWS:
+        rows.append([label, *[getattr(runs[n].kpis, key) for n in names]])
+    rows.append(["throttle single-sample spikes", *[int(spikes[n].size) for n in names]])
+    for q in (*_PERCENTILES, "max"):
+        key = f"step_ms_p{q}" if q != "max" else "step_ms_max"
+        label = f"step time p{q} [ms]" if q != "max" else "step time max [ms]"
+        rows.append([label, *[timing[n][key] for n in names]])
+    page.table(["", *names], rows, quantities="rows")
+    page.paragraph(
+        "Total variation: Σ|u[k+1] − u[k]| of the held command over the cycle, per second; "
+        "it grows when an input chatters. A single-sample spike: the throttle moves by more "
+        f"than {100 * SPIKE_STEP:g} % of full pedal and the next sample undoes it.",
+        note=True,
+    )
+    page.heading("Trajectories")
+    fig = _comparison_figure(runs)
+    page.figure(fig, "vehicle speed against the cycle, gear, throttle and engine speed")
+    plt.close(fig)
+    page.heading("Input chatter")
+    for text in _chatter_text(runs):
+        page.paragraph(text)
+    page.heading("Controller step time")
+    fig = _solve_time_figure(runs)
+    page.figure(fig, _histogram_caption(runs))
+    plt.close(fig)
     return page.write(out_dir / "index.html")
