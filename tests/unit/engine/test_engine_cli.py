@@ -44,24 +44,26 @@ def test_text_output_and_plots(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    ("args", "message"),
+    ("args", "code", "message"),
     [
-        (["--rpm", "0"], "engine speed must be > 0 rpm"),
-        (["--trapped-mass-g", "0"], "trapped mass must be > 0"),
-        (["--phi", "2.0"], "phi must be in"),
-        (["--spark-deg-btdc", "-200"], "outside the closed cycle"),
+        # a value outside the option's range is a usage error, caught while parsing
+        (["--rpm", "0"], 2, "argument --rpm: 0 [rpm] must be > 0"),
+        (["--trapped-mass-g", "0"], 2, "argument --trapped-mass-g: 0 [g] must be > 0"),
+        (["--spark-deg-btdc", "-200"], 2, "the spark must fall between IVC and EVO"),
+        # a value the model refuses is an error in the model's data
+        (["--phi", "2.0"], 1, "phi must be in"),
     ],
 )
-def test_bad_inputs_exit_1_with_one_line(args, message, capsys):
+def test_bad_inputs_exit_with_one_line(args, code, message, capsys):
     argv = list(BASE)
     for key, value in zip(args[::2], args[1::2], strict=True):
         if key in argv:
             argv[argv.index(key) + 1] = value
         else:
             argv += [key, value]
-    assert main(argv) == 1
+    assert main(argv) == code
     err = capsys.readouterr().err
-    assert err.startswith("ptctrl: error:")
+    assert err.startswith("ptctrl engine cycle: error:" if code == 2 else "ptctrl: error:")
     assert message in err
     assert err.count("\n") == 1
 
