@@ -223,17 +223,30 @@ class ModeAnalysis:
         """Operating point by the case's field names (SI units)."""
         return {k: float(self.operating_point[path]) for k, path in self.case.fields().items()}
 
+    def sweep_measured_channels(self) -> dict[str, str]:
+        """Output -> transfer-function name of every channel the sweep measures: those
+        from the swept input to an output whose gain the sweep fitted."""
+        if not self.sweep:
+            return {}
+        inp = self.sweep[0].input
+        return {
+            ch.output: name
+            for name, ch in self.channels.items()
+            if ch.input == inp and ch.output in self.sweep[0].nonlinear_gain
+        }
+
     def sweep_rows(
-        self, tolerance_db: float = 1.0, floor_db: float = -40.0
+        self, tolerance_db: float = 1.0, floor_db: float = -40.0, *, channel: str | None = None
     ) -> list[dict[str, Any]]:
-        """Sweep check of the swept channel: gains, difference, and whether it passes.
+        """Sweep check of one measured channel (default the swept one, :attr:`sweep_channel`):
+        gains, difference, and whether it passes.
 
         A frequency is checked where the linear (normalised) gain is above ``floor_db``;
         it passes when the measured gain is within ``tolerance_db`` of the linear one.
         """
         if not self.sweep:
             return []
-        out = self.channels[self.sweep_channel].output
+        out = self.channels[channel or self.sweep_channel].output
         rows = []
         for p in self.sweep:
             lin, nl = p.linear_gain_db(out), p.nonlinear_gain_db(out)
@@ -327,11 +340,13 @@ class DampingAnalysis:
         return max((s.max_error for m in self.modes.values() for s in m.steps), default=0.0)
 
     def max_sweep_difference_db(self, floor_db: float = -40.0) -> float:
-        """Largest |measured − linear| gain over the checked sweep points [dB]."""
+        """Largest |measured − linear| gain over the checked sweep points of every measured
+        channel (the rows of the report's sweep table, not only the swept channel) [dB]."""
         diffs = [
             abs(r["difference_db"])
             for m in self.modes.values()
-            for r in m.sweep_rows(floor_db=floor_db)
+            for name in m.sweep_measured_channels().values()
+            for r in m.sweep_rows(floor_db=floor_db, channel=name)
             if r["checked"]
         ]
         return max(diffs, default=0.0)

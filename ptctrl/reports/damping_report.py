@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 
 from ptctrl.analysis.damping import DampingAnalysis, ModeAnalysis
 from ptctrl.plant.plant import Plant
-from ptctrl.reports.html import HtmlPage
+from ptctrl.reports.html import HtmlPage, clip_roundoff
 
 __all__ = ["channel_summary", "signal_unit", "write_damping_report"]
 
@@ -63,14 +63,23 @@ def _channel(mode: ModeAnalysis, output: str, input: str) -> str:
     return f"{mode.case.label(output)} / {mode.case.label(input)}"
 
 
-def _complex_list(values: np.ndarray, digits: int = 4) -> str:
+def _complex_list(values: np.ndarray, digits: int = 4, scale: float = 0.0) -> str:
+    """``"a, b ± cj"``; parts below :data:`~ptctrl.reports.html.ROUNDOFF` of ``scale``
+    (e.g. the channel's largest pole) are round-off and shown as 0."""
     parts = []
     for v in np.asarray(values, complex):
-        if abs(v.imag) < 1e-12 * max(1.0, abs(v)):
-            parts.append(f"{v.real:.{digits}g}")
-        elif v.imag > 0:
-            parts.append(f"{v.real:.{digits}g} ± {v.imag:.{digits}g}j")
+        re_, im = clip_roundoff(v.real, scale), clip_roundoff(v.imag, scale)
+        if abs(im) < 1e-12 * max(1.0, abs(v)):
+            parts.append(f"{re_:.{digits}g}")
+        elif im > 0:
+            parts.append(f"{re_:.{digits}g} ± {im:.{digits}g}j")
     return ", ".join(parts) if parts else "—"
+
+
+def _signed(value: float, digits: int = 3) -> str:
+    """``+0.123``/``-0.123``, and ``0.000`` for what rounds to zero (no ``-0.000``)."""
+    text = f"{value:+.{digits}f}"
+    return text[1:] if float(text) == 0.0 else text
 
 
 def channel_summary(analysis: DampingAnalysis, mode: ModeAnalysis) -> list[dict[str, object]]:
@@ -158,18 +167,11 @@ def _step_figure(mode: ModeAnalysis) -> Figure:
 
 def _sweep_channels(mode: ModeAnalysis) -> dict[str, str]:
     """Measured output -> channel name, for the swept input."""
-    if not mode.sweep:
-        return {}
-    inp = mode.sweep[0].input
-    out = {}
-    for name, ch in mode.channels.items():
-        if ch.input == inp and ch.output in mode.sweep[0].nonlinear_gain:
-            out[ch.output] = name
-    return out
+    return mode.sweep_measured_channels()
 
 
 def _sweep_figure(analysis: DampingAnalysis, mode: ModeAnalysis) -> Figure:
-    fig = Figure(figsize=(10.0, 3.8))
+    fig = Figure(figsize=(10.0, 4.4))
     ax_t, ax_g = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.3, 1.0]})
     chans = _sweep_channels(mode)
     colors = {o: f"C{k}" for k, o in enumerate(chans)}
@@ -193,13 +195,14 @@ def _sweep_figure(analysis: DampingAnalysis, mode: ModeAnalysis) -> Figure:
             transform=ax_t.get_xaxis_transform(),
             fontsize=7,
         )
-    ax_t.set_xlabel("excitation frequency block (last two periods of each run)")
+    ax_t.set_xlabel("time in each frequency block [2 periods of its frequency]")
     ax_t.set_xticks([])
     ax_t.margins(y=0.15)
     unit = _u(mode, next(iter(chans), ""))
     ax_t.set_ylabel(f"speed deviation [{unit}]")
     ax_t.grid(True, alpha=0.3)
-    ax_t.legend(fontsize=8, loc="lower left")
+    # beside the traces, not on the large low-frequency swings of the first blocks
+    ax_t.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.3)
     inp = mode.case.label(mode.sweep[0].input)
     ax_t.set_title(
         f"nonlinear response to {mode.case.sweep_amplitude:g} sin(2πft) on {inp}", fontsize=9
@@ -214,10 +217,10 @@ def _sweep_figure(analysis: DampingAnalysis, mode: ModeAnalysis) -> Figure:
     ax_g.set_xlim(analysis.omega[0], analysis.omega[-1])
     norm = analysis.normalisation_inertia is not None
     ax_g.set_ylabel("|G/G₀| [dB]" if norm else "|G| [dB]")
-    ax_g.legend(fontsize=8)
+    ax_g.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     ax_g.set_title("sweep: measured vs linear gain", fontsize=9)
     fig.suptitle(f"Sine sweep, {mode.label}", fontsize=10)
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.85, wspace=0.22)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.27, top=0.87, wspace=0.3)
     return fig
 
 
@@ -235,7 +238,11 @@ def _fmt_point(v: float | None) -> object:
 
 
 def write_damping_report(
-    analysis: DampingAnalysis, out_dir: Path | str, *, sweep_floor_db: float = -40.0
+    analysis: DampingAnalysis,
+    out_dir: Path | str,
+    *,
+    sweep_floor_db: float = -40.0,
+    index: str | None = None,
 ) -> Path:
     """Write ``out_dir/index.html`` and ``out_dir/damping.json``.
 
@@ -248,6 +255,8 @@ def write_damping_report(
         Output folder (created).
     sweep_floor_db
         Sweep points whose linear gain is below this are listed but not checked [dB].
+    index
+        Link back to a parent page (relative to ``out_dir``), e.g. the demo's index.
 
     Returns
     -------
@@ -259,6 +268,8 @@ def write_damping_report(
     (out / "damping.json").write_text(json.dumps(analysis.to_json_dict(), indent=2))
 
     page = HtmlPage(analysis.title)
+    if index is not None:
+        page.back_link(index)
     j0 = analysis.normalisation_inertia
     page.paragraph(
         "Exact (algorithmic-differentiation) linearization at each operating point, transfer "
@@ -347,15 +358,20 @@ def write_damping_report(
     for m in modes:
         for name, ch in m.channels.items():
             sm = summaries[m.label][name]
+            # a cancelled pair at the origin comes out as ±1e-15: round-off against the
+            # size of the channel's poles and zeros
+            scale = float(
+                np.max(np.abs(np.r_[ch.normalised.poles, ch.normalised.zeros]), initial=0.0)
+            )
             rows.append(
                 [
                     m.label,
                     name,
                     _channel(m, ch.output, ch.input),
-                    _complex_list(ch.normalised.zeros),
-                    _complex_list(ch.normalised.poles),
+                    _complex_list(ch.normalised.zeros, scale=scale),
+                    _complex_list(ch.normalised.poles, scale=scale),
                     f"{ch.normalised.gain:.5g}",
-                    _complex_list(ch.normalised.cancelled),
+                    _complex_list(ch.normalised.cancelled, scale=scale),
                     sm["low_db"],
                     sm["high_db"],
                 ]
@@ -420,13 +436,16 @@ def write_damping_report(
             "of an exact linearization is second order: it halves with the step."
         )
         rows = []
+        step_units = {_u(m, s.input) for m in validated for s in m.steps}
+        # one unit for the column when every step has it, else the unit in each cell
+        common = step_units.pop() if len(step_units) == 1 else None
         for m in validated:
             for s in m.steps:
                 rows.append(
                     [
                         m.label,
                         m.case.label(s.input),
-                        s.step,
+                        float(s.step) if common is not None else f"{s.step:.4g} {_u(m, s.input)}",
                         *(f"{100 * e:.3g} %" for e in s.error.values()),
                         len(s.events),
                     ]
@@ -436,7 +455,7 @@ def write_damping_report(
             [
                 "mode",
                 "input",
-                "step",
+                f"step [{common}]" if common else "step",
                 *(f"error {validated[0].case.label(o)}" for o in outs),
                 "mode switches",
             ],
@@ -464,21 +483,25 @@ def write_damping_report(
             page.paragraph(text)
         rows = []
         for m in swept:
-            chans = _sweep_channels(m)
-            for p in m.sweep:
-                for o, name in chans.items():
-                    lin, nl = p.linear_gain_db(o), p.nonlinear_gain_db(o)
-                    checked = lin > sweep_floor_db
+            # the rows DampingAnalysis.max_sweep_difference_db (the CLI's summary) takes
+            # its maximum over, in the order frequency, channel
+            by_channel = {
+                name: m.sweep_rows(floor_db=sweep_floor_db, channel=name)
+                for name in m.sweep_measured_channels().values()
+            }
+            for k in range(len(m.sweep)):
+                for name, channel_rows in by_channel.items():
+                    r = channel_rows[k]
                     rows.append(
                         [
                             m.label,
-                            p.frequency_hz,
+                            r["frequency_hz"],
                             name + (" *" if name == m.sweep_channel else ""),
-                            lin,
-                            nl,
-                            f"{nl - lin:+.3f}",
-                            ("yes" if abs(nl - lin) <= 1.0 else "NO") if checked else "below floor",
-                            len(p.events),
+                            r["linear_gain_db"],
+                            r["nonlinear_gain_db"],
+                            _signed(r["difference_db"]),
+                            ("yes" if r["passed"] else "NO") if r["checked"] else "below floor",
+                            r["mode_switches"],
                         ]
                     )
         page.table(
@@ -494,7 +517,13 @@ def write_damping_report(
             ],
             rows,
         )
-        page.paragraph("* the channel recorded in damping.json.", note=True)
+        page.paragraph(
+            "* the channel recorded in damping.json. The largest |difference| over the "
+            "checked rows, "
+            f"{analysis.max_sweep_difference_db(floor_db=sweep_floor_db):.3f} dB, is the "
+            "'largest sweep difference' that 'ptctrl report damping' prints.",
+            note=True,
+        )
         for m in swept:
             page.figure(
                 _sweep_figure(analysis, m), f"Sine sweep, {m.label} (cf. thesis Figs 3.32–3.34)"
