@@ -20,7 +20,7 @@ from ptctrl.analysis.driveline_modes import (
     DrivelineAnalysis,
     DrivelineCase,
 )
-from ptctrl.reports.html import HtmlPage
+from ptctrl.reports.html import HtmlPage, clip_roundoff
 from ptctrl.units import rad_s_to_rpm, rad_to_deg
 
 __all__ = ["driveability_text", "write_driveline_report"]
@@ -190,8 +190,11 @@ def _mode_rows(analysis: DrivelineAnalysis) -> list[list[object]]:
 
 def _point_rows(analysis: DrivelineAnalysis) -> list[list[object]]:
     rows = []
-    for case in analysis.cases.values():
-        s = case.point_summary()
+    summaries = [case.point_summary() for case in analysis.cases.values()]
+    # the locked converter's flow is 0 up to round-off (-1e-12): 0 against the open ones'
+    q_scale = max((abs(s["flow_m3_s"]) for s in summaries), default=0.0)
+    for case, s in zip(analysis.cases.values(), summaries, strict=True):
+        flow = clip_roundoff(s["flow_m3_s"], q_scale)
         rows.append(
             [
                 f"gear {case.gear}, {case.lockup}",
@@ -202,7 +205,7 @@ def _point_rows(analysis: DrivelineAnalysis) -> list[list[object]]:
                 f"{s['intake_pressure_Pa'] / 1e3:.1f}",
                 f"{s['speed_ratio']:.3f}",
                 f"{s['stator_speed_rad_s']:.1f}",
-                f"{s['flow_m3_s']:.4f}",
+                f"{flow:.4f}" if flow else "0",
                 f"{s['drive_shaft_torque_Nm']:.1f}",
                 f"{s['residual']:.1e}",
             ]
@@ -280,7 +283,11 @@ def write_driveline_report(analysis: DrivelineAnalysis, out: Path) -> Path:
     page.figure(
         analysis.plot_bode(),
         "Gain |a/τ_e| per gear, converter locked (solid) and open (dashed); circles mark "
-        "the first torsional mode.",
+        "the first torsional mode. The narrow notch near 1 Hz on the locked curves is not a "
+        "driveline resonance: with the lock-up clutch closed the converter's fluid and its "
+        "free stator turn with the pump at Q = 0, where the fluid losses have zero slope, so "
+        "their internal mode is undamped and shows as a nearly cancelling pole/zero pair; it "
+        "carries no drive-shaft or vehicle energy (see the mode table below).",
     )
     page.figure(
         analysis.plot_modes(),

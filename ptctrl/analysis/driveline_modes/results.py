@@ -429,7 +429,7 @@ class DrivelineAnalysis:
         ax.set_xscale("log")
         ax.axvspan(1.0, 10.0, color="0.9", zorder=0)
         ax.set_xlabel("natural frequency [Hz]")
-        ax.set_ylabel("damping ratio ζ")
+        ax.set_ylabel("damping ratio ζ [1]")
         ax.set_ylim(0.0, 1.05)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(
