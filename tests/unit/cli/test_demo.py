@@ -20,7 +20,7 @@ def test_demo_quick_writes_linked_reports_with_embedded_figures(tmp_path, capsys
     index = (out / "index.html").read_text()
     links = re.findall(r'<a href="([^"]+)"', index)
     assert {"damping/index.html", "closed_loop/index.html", "rigs/index.html"} <= set(links)
-    for link in links:
+    for link in [link for link in links if link.endswith(".html")]:  # not summary.json
         page = (out / link).read_text()
         images = _images(page)
         assert images, link
