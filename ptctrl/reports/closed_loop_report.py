@@ -13,6 +13,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from ptctrl.powertrain.runs import CycleRun
 from ptctrl.reports.html import HtmlPage
@@ -94,7 +95,7 @@ def _spikes(run: CycleRun) -> np.ndarray:
     return input_spikes(res.t, res["engine.throttle"])
 
 
-def _comparison_figure(runs: Mapping[str, CycleRun]):  # type: ignore[no-untyped-def]
+def _comparison_figure(runs: Mapping[str, CycleRun]) -> Figure:
     fig, ax = plt.subplots(4, 1, sharex=True, figsize=(9, 9.4))
     first = next(iter(runs.values()))
     ax[0].plot(first.cycle.time, first.cycle.speed_kmh, "k--", lw=1, label="cycle")
@@ -129,14 +130,14 @@ def _comparison_figure(runs: Mapping[str, CycleRun]):  # type: ignore[no-untyped
     return fig
 
 
-def _solve_time_figure(runs: Mapping[str, CycleRun]):  # type: ignore[no-untyped-def]
+def _solve_time_figure(runs: Mapping[str, CycleRun]) -> Figure:
     """Histogram on a logarithmic time axis: the baseline's microseconds and the MPC's
     milliseconds are decades apart, and one slow sample must not squash the bars."""
     fig, ax = plt.subplots(figsize=(7, 3.4))
     all_ms = np.concatenate([np.asarray(r.run.step_time_s, float) * 1e3 for r in runs.values()])
     positive = all_ms[all_ms > 0]
     lo, hi = (positive.min(), positive.max()) if positive.size else (1e-3, 1.0)
-    bins = np.geomspace(lo / 1.1, hi * 1.1, 60)
+    bins = [float(b) for b in np.geomspace(lo / 1.1, hi * 1.1, 60)]
     for name, run in runs.items():
         ms = np.clip(np.asarray(run.run.step_time_s, float) * 1e3, bins[0], None)
         ax.hist(ms, bins=bins, alpha=0.6, label=f"{name} (p95 {np.percentile(ms, 95):.3g} ms)")
