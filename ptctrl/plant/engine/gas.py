@@ -33,7 +33,9 @@ __all__ = [
     "displaced_volume",
     "eta_n_coefficients_si",
     "flow_function",
+    "idle_bypass",
     "manifold_derivatives",
+    "mbt_spark_advance",
     "mean_piston_speed",
     "orifice_flow",
     "restriction_flow",
@@ -45,6 +47,7 @@ __all__ = [
     "speed_density_flow",
     "throttle_angle",
     "throttle_area",
+    "throttle_flow",
     "throttle_open_area",
     "upstream_weight",
     "volumetric_efficiency",
@@ -377,3 +380,75 @@ def manifold_derivatives(
         * (sum((m * (gamma * Ti / T - 1) for m, Ti in inflows), 0.0) - outflow * (gamma - 1))
     )
     return dp, dT
+
+
+# -- throttle, idle bypass and MBT spark: the air path both engines share -----------------------
+def throttle_flow(
+    u: Num,
+    bypass_area: Num,
+    p_m: Num,
+    T_m: Num,
+    *,
+    psi_closed: Num,
+    D: Num,
+    d: Num,
+    leak_area: Num,
+    cd: Num,
+    p_amb: Num,
+    T_amb: Num,
+    gamma: Num,
+    R: Num,
+    pi_lin: Num,
+) -> tuple[Num, Num]:
+    """Mass flow through the throttle into the intake manifold and its upstream weight.
+
+    Plate angle from the pedal ``u`` (:func:`throttle_angle`), area 4.23 corrected with the
+    leak (:func:`throttle_area`) plus the idle ``bypass_area``, compressible flow 4.24
+    corrected from ambient (:func:`orifice_flow`).
+
+    Returns
+    -------
+    mdot, s
+        Flow [kg/s] (negative when the manifold blows back) and
+        :func:`upstream_weight` of ambient against the manifold.
+    """
+    psi = throttle_angle(u, psi_closed)
+    a_th = throttle_area(psi, D, d, psi_closed, leak_area)
+    mdot = orifice_flow(cd * (a_th + bypass_area), p_amb, T_amb, p_m, T_m, gamma, R, pi_lin)
+    return mdot, upstream_weight(p_amb, p_m, pi_lin)
+
+
+def idle_bypass(
+    w: Num,
+    integral: Num,
+    *,
+    nominal_area: Num,
+    max_area: Num,
+    w_idle: Num,
+    kp: Num,
+    ki: Num,
+    tracking_time: Num,
+) -> tuple[Num, Num]:
+    """Idle-speed PI law on the bypass area, with back-calculation anti-windup.
+
+    ``A_bp = A_max·sat(v)``, ``v = A_nom/A_max + k_p e + k_i I`` with the relative speed
+    error ``e = (w_idle − w)/w_idle``, ``sat`` a smooth clamp to [0, 1]; the integrator
+    ``İ = e + (sat(v) − v)/(k_i T_t)`` stops winding up while the bypass saturates.
+
+    Returns
+    -------
+    area, integral_rate
+        The bypass area in use [m²] and ``İ`` (the caller writes ``der(I) = İ``).
+    """
+    e = (w_idle - w) / w_idle
+    v = nominal_area / max_area + kp * e + ki * integral
+    u = smooth_clamp(v, 0.0, 1.0, 0.01)
+    return max_area * u, e + (u - v) / (ki * tracking_time)
+
+
+def mbt_spark_advance(
+    w: Num, p_m: Num, x_egr: Num, p_amb: Num, c0: Num, c_w: Num, c_load: Num, c_egr: Num
+) -> Num:
+    """Calibrated linear MBT spark advance [rad]:
+    ``σ_MBT = c0 + c_w·w + c_load·(1 − p_m/p_amb) + c_egr·x_egr``."""
+    return c0 + c_w * w + c_load * (1 - p_m / p_amb) + c_egr * x_egr

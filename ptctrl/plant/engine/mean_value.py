@@ -319,11 +319,18 @@ class MeanValueEngine(Component):
         if not self.idle_control:
             return self.bypass_area
         integral = self.idle_integral.sym
-        e = (self.w_idle - w) / self.w_idle
-        v = self.bypass_area / self.bypass_area_max + self.idle_kp * e + self.idle_ki * integral
-        u = gas.smooth_clamp(v, 0.0, 1.0, 0.01)
-        eq.add(eq.der(integral) - (e + (u - v) / (self.idle_ki * self.idle_tracking_time)))
-        return self.bypass_area_max * u
+        area, rate = gas.idle_bypass(
+            w,
+            integral,
+            nominal_area=self.bypass_area,
+            max_area=self.bypass_area_max,
+            w_idle=self.w_idle,
+            kp=self.idle_kp,
+            ki=self.idle_ki,
+            tracking_time=self.idle_tracking_time,
+        )
+        eq.add(eq.der(integral) - rate)
+        return area
 
     def equations(self, eq: Equations) -> None:
         w, p_m, T_m = self.w.sym, self.p_m.sym, self.T_m.sym
@@ -340,18 +347,22 @@ class MeanValueEngine(Component):
 
         # throttle: area 4.23 (corrected) + leak + bypass, flow 4.24 (corrected)
         a_bp = self._bypass(eq, w)
-        psi = gas.throttle_angle(u_th, self.throttle_angle_closed)
-        a_th = gas.throttle_area(
-            psi,
-            self.throttle_bore,
-            self.throttle_pin,
-            self.throttle_angle_closed,
-            self.throttle_leak_area,
+        mdot_th, s_th = gas.throttle_flow(
+            u_th,
+            a_bp,
+            p_m,
+            T_m,
+            psi_closed=self.throttle_angle_closed,
+            D=self.throttle_bore,
+            d=self.throttle_pin,
+            leak_area=self.throttle_leak_area,
+            cd=self.throttle_cd,
+            p_amb=self.p_amb,
+            T_amb=self.T_amb,
+            gamma=gam,
+            R=R,
+            pi_lin=pil,
         )
-        mdot_th = gas.orifice_flow(
-            self.throttle_cd * (a_th + a_bp), self.p_amb, self.T_amb, p_m, T_m, gam, R, pil
-        )
-        s_th = gas.upstream_weight(self.p_amb, p_m, pil)
         T_th_in = s_th * self.T_amb + (1 - s_th) * T_m
 
         # cylinder gas per cycle (720 deg, all cylinders) and flows: 4.28 corrected
@@ -372,11 +383,15 @@ class MeanValueEngine(Component):
         mdot_f = m_f_cyc * per_s
 
         # indicated efficiency and torque (work per cycle / 4 pi)
-        spark_mbt = (
-            self.spark_mbt_0
-            + self.spark_mbt_w * w
-            + self.spark_mbt_load * (1 - p_m / self.p_amb)
-            + self.spark_mbt_egr * x
+        spark_mbt = gas.mbt_spark_advance(
+            w,
+            p_m,
+            x,
+            self.p_amb,
+            self.spark_mbt_0,
+            self.spark_mbt_w,
+            self.spark_mbt_load,
+            self.spark_mbt_egr,
         )
         f_speed = 1 - self.eta_speed_c * (1 - w / self.eta_speed_w_best) ** 2
         f_spark = gas.softplus(1 - self.spark_c * (sigma - spark_mbt) ** 2, 0.01)

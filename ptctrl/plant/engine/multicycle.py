@@ -534,11 +534,18 @@ class MultiCycleEngine(Component):
         if not self.idle_control:
             return self.bypass_area
         integral = self.idle_integral.sym
-        e = (self.w_idle - w) / self.w_idle
-        v = self.bypass_area / self.bypass_area_max + self.idle_kp * e + self.idle_ki * integral
-        u = gas.smooth_clamp(v, 0.0, 1.0, 0.01)
-        eq.add(eq.der(integral) - (e + (u - v) / (self.idle_ki * self.idle_tracking_time)))
-        return self.bypass_area_max * u
+        area, rate = gas.idle_bypass(
+            w,
+            integral,
+            nominal_area=self.bypass_area,
+            max_area=self.bypass_area_max,
+            w_idle=self.w_idle,
+            kp=self.idle_kp,
+            ki=self.idle_ki,
+            tracking_time=self.idle_tracking_time,
+        )
+        eq.add(eq.der(integral) - rate)
+        return area
 
     def equations(self, eq: Equations) -> None:
         w, p_m, T_m, x, p_x = (v.sym for v in (self.w, self.p_m, self.T_m, self.x_egr, self.p_exh))
@@ -583,18 +590,22 @@ class MultiCycleEngine(Component):
 
         # throttle (4.23, 4.24 corrected) and EGR (4.33 compressible), as the MVEM
         a_bp = self._bypass(eq, w)
-        psi_th = gas.throttle_angle(self.throttle.sym, self.throttle_angle_closed)
-        a_th = gas.throttle_area(
-            psi_th,
-            self.throttle_bore,
-            self.throttle_pin,
-            self.throttle_angle_closed,
-            self.throttle_leak_area,
+        mdot_th, s_th = gas.throttle_flow(
+            self.throttle.sym,
+            a_bp,
+            p_m,
+            T_m,
+            psi_closed=self.throttle_angle_closed,
+            D=self.throttle_bore,
+            d=self.throttle_pin,
+            leak_area=self.throttle_leak_area,
+            cd=self.throttle_cd,
+            p_amb=self.p_amb,
+            T_amb=self.T_amb,
+            gamma=gam,
+            R=R,
+            pi_lin=pil,
         )
-        mdot_th = gas.orifice_flow(
-            self.throttle_cd * (a_th + a_bp), self.p_amb, self.T_amb, p_m, T_m, gam, R, pil
-        )
-        s_th = gas.upstream_weight(self.p_amb, p_m, pil)
         T_exh = sum((self.cyl[i]["T_exh"].sym for i in CYLINDERS), 0.0) / len(CYLINDERS)
         mdot_egr = gas.orifice_flow(
             self.egr_cd * self.egr_area.sym, p_x, T_exh, p_m, T_m, gam, R, pil
@@ -634,11 +645,15 @@ class MultiCycleEngine(Component):
         d = eq.der
         eq.add(d(p_m) - dp_m, d(T_m) - dT_m, d(x) - dx, d(p_x) - dp_x)
 
-        spark_mbt = (
-            self.spark_mbt_0
-            + self.spark_mbt_w * w
-            + self.spark_mbt_load * (1 - p_m / self.p_amb)
-            + self.spark_mbt_egr * x
+        spark_mbt = gas.mbt_spark_advance(
+            w,
+            p_m,
+            x,
+            self.p_amb,
+            self.spark_mbt_0,
+            self.spark_mbt_w,
+            self.spark_mbt_load,
+            self.spark_mbt_egr,
         )
         tau_b = tau_gas + tau_inertia - tau_f
         for port, value in (
