@@ -101,6 +101,7 @@ nav:
       - Analyses: api/analysis.md
       - Controllers: api/controllers.md
       - MPC: api/mpc.md
+      - Closed-loop evaluation: api/evaluation.md
       - Powertrain: api/powertrain.md
       - Drive cycles: api/cycles.md
       - Studies: api/study.md
@@ -108,4 +109,4 @@ nav:
       - FMU export: api/export.md
       - Examples: api/examples.md
       - Reports: api/reports.md
-      - Errors and units: api/errors.md
+      - Base modules: api/errors.md
