@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from ptctrl.controllers.driver import Driver, DriverGains
-from ptctrl.controllers.shift_schedule import LockupSchedule, ShiftSchedule
+from ptctrl.controllers.shift_schedule import LockupSchedule, ShiftSchedule, schedule_modes
 from ptctrl.cycles import DriveCycle
 from ptctrl.sim.closed_loop import Action
 
@@ -84,17 +84,8 @@ class BaselineController:
         v = y["vehicle.v"]
         throttle, brake = self.driver.pedals(t, v)
         inputs = {"brake.command": brake, **self.calibration.engine_inputs(throttle, y)}
-        modes: dict[str, str] = {}
-        previous = self.shift.gear
-        gear = self.shift.update(t, v)
-        if gear is not None:
-            modes["gearbox.gear"] = str(gear)
-            modes["gearbox.phase"] = "slip_up" if gear > previous else "slip_down"
-            self._shift_t = t
+        modes, self._shift_t = schedule_modes(self.shift, self.lockup, t, v, self._shift_t)
         if self.lockup is not None:
-            engage = self.lockup.update(v, self.shift.gear, shifting=t - self._shift_t < 1.0)
-            if engage is not None:
-                modes["converter.lockup"] = "slip_forward" if engage else "open"
             inputs["converter.lockup_capacity"] = (
                 self.lockup.capacity if self.lockup.engaged else 0.0
             )

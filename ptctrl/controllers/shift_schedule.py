@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from ptctrl.units import m_s_to_kmh
 
-__all__ = ["LockupSchedule", "ShiftSchedule"]
+__all__ = ["LockupSchedule", "ShiftSchedule", "schedule_modes"]
 
 
 @dataclass
@@ -83,3 +83,45 @@ class LockupSchedule:
             return None
         self.engaged = want
         return want
+
+
+def schedule_modes(
+    shift: ShiftSchedule,
+    lockup: LockupSchedule | None,
+    t: float,
+    speed_mps: float,
+    last_shift_t: float,
+) -> tuple[dict[str, str], float]:
+    """Powertrain mode changes the gear and lock-up schedules make at ``t``.
+
+    A shift commands ``gearbox.gear`` and the slipping phase in its direction
+    (``slip_up``/``slip_down``); the lock-up schedule sees the gear after the shift and
+    counts the second after the last shift as shifting (it releases then).
+
+    Parameters
+    ----------
+    shift, lockup
+        The schedules (updated in place); ``lockup`` None for an open converter.
+    t, speed_mps
+        Time [s] and vehicle speed [m/s].
+    last_shift_t
+        Time of the last shift [s] (``-1e9`` before any).
+
+    Returns
+    -------
+    modes, last_shift_t
+        ``{"gearbox.gear", "gearbox.phase", "converter.lockup"}`` entries that change, and
+        the time of the last shift including one at ``t``.
+    """
+    modes: dict[str, str] = {}
+    previous = shift.gear
+    gear = shift.update(t, speed_mps)
+    if gear is not None:
+        modes["gearbox.gear"] = str(gear)
+        modes["gearbox.phase"] = "slip_up" if gear > previous else "slip_down"
+        last_shift_t = t
+    if lockup is not None:
+        engage = lockup.update(speed_mps, shift.gear, shifting=t - last_shift_t < 1.0)
+        if engage is not None:
+            modes["converter.lockup"] = "slip_forward" if engage else "open"
+    return modes, last_shift_t

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ptctrl.controllers import Driver, DriverGains, EngineCalibration, LockupSchedule, ShiftSchedule
+from ptctrl.controllers.shift_schedule import schedule_modes
 from ptctrl.cycles import DriveCycle
 from ptctrl.mpc.control_model import ControlModel, gear_parameters
 from ptctrl.mpc.estimation import FullStateFeedback, StateEstimator
@@ -128,7 +129,7 @@ class ThrottleMpc:
 
     def step(self, t: float, y: Mapping[str, float]) -> Action:
         v = float(y["vehicle.v"])
-        modes = self._schedules(t, v)
+        modes, self._shift_t = schedule_modes(self.shift, self.lockup, t, v, self._shift_t)
         locked = self.lockup is not None and self.lockup.engaged
         driver_pedals = self.driver.pedals(t, v)
         info: dict[str, Any] = {"gear": self.shift.gear, "lockup": locked}
@@ -153,20 +154,6 @@ class ThrottleMpc:
         return Action(inputs, modes, info)
 
     # -- internals --------------------------------------------------------------------
-    def _schedules(self, t: float, v: float) -> dict[str, str]:
-        modes: dict[str, str] = {}
-        previous = self.shift.gear
-        gear = self.shift.update(t, v)
-        if gear is not None:
-            modes["gearbox.gear"] = str(gear)
-            modes["gearbox.phase"] = "slip_up" if gear > previous else "slip_down"
-            self._shift_t = t
-        if self.lockup is not None:
-            engage = self.lockup.update(v, self.shift.gear, shifting=t - self._shift_t < 1.0)
-            if engage is not None:
-                modes["converter.lockup"] = "slip_forward" if engage else "open"
-        return modes
-
     def _grade(self, t: float) -> float:
         return float(self.grade(t)) if callable(self.grade) else float(self.grade)
 
