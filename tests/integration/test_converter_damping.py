@@ -510,9 +510,10 @@ def test_cli_report_damping(tmp_path, capsys):
 def test_cli_report_damping_rejects_a_bad_J0(tmp_path, capsys):
     code = main(["report", "damping", "--quick", "--J0", "-1", "--out", str(tmp_path)])
     _, err = capsys.readouterr()
-    assert code == 1
-    assert err.startswith("ptctrl: error:")
-    assert "J0" in err
+    # a negative inertia is outside the option's range: a usage error, caught while parsing
+    assert code == 2
+    assert err.startswith("ptctrl report damping: error: argument --J0:")
+    assert err.count("\n") == 1
 
 
 # -- a user's own plant ---------------------------------------------------------------------
