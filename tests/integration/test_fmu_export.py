@@ -243,5 +243,6 @@ def test_cli_export_fmu(tmp_path, capsys):
 
     start = {v.name: v.start for v in read_model_description(str(out)).modelVariables}
     assert float(start["converter.w_p"]) == 120.0
-    assert main([*argv[:-1], str(tmp_path / "x.fmu"), "--x0", "converter.w_p=fast"]) == 1
+    # a start value that is not a number is malformed usage: exit 2, naming the value
+    assert main([*argv[:-1], str(tmp_path / "x.fmu"), "--x0", "converter.w_p=fast"]) == 2
     assert "is not a number" in capsys.readouterr().err
