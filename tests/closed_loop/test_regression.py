@@ -50,6 +50,7 @@ def test_golden_files_are_small_json_with_tolerances():
         assert all({"abs", "rel"} <= set(t) for t in golden["tolerances"].values())
 
 
+@pytest.mark.slow
 def test_goldens_fail_when_a_weight_changes():
     scenario = SCENARIOS["hill5_throttle_mpc"]
     run = run_scenario(scenario, options={"weights": {"speed": 0.5, "terminal_speed": 0.5}})
@@ -57,6 +58,7 @@ def test_goldens_fail_when_a_weight_changes():
     assert failures, "a 8x smaller speed weight went unnoticed by the golden comparison"
 
 
+@pytest.mark.slow
 def test_goldens_fail_when_a_plant_parameter_changes():
     scenario = SCENARIOS["hill5_throttle_mpc"]
     run = run_scenario(scenario, params={"vehicle.m": 1417.0 * 1.1})

@@ -63,6 +63,7 @@ def test_plan_keeps_the_gear_during_the_dwell(model):
     assert plan.gear[0] == 1
 
 
+@pytest.mark.slow
 def test_shift_mpc_drives_60_s_of_udds_with_no_more_shifts_than_the_baseline(model):
     cycle = load_cycle("udds").segment(0.0, 60.0)
     params = default_parameters()
