@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -38,6 +39,8 @@ from pathlib import Path
 from typing import Any
 
 import casadi as ca
+
+from ptctrl.progress import check_interrupt, note
 
 __all__ = [
     "cache_dir",
@@ -122,14 +125,23 @@ def cached_jit_function(
             return loaded, 0.0
         path.unlink(missing_ok=True)  # stale or truncated: rebuild
     t0 = time.perf_counter()
+    _announce(name)
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
         # marks a folder in use (see _remove_extracted)
         (Path(tmp) / _BUILDING).touch()
+        opts = jit_options(tmp, name)
+        wrapper = _compiler_wrapper(Path(tmp))
+        opts["jit_options"].update(compiler=str(wrapper), linker=str(wrapper))
         # CasADi writes the generated C into the working directory: work in the temp folder
         cwd = os.getcwd()
         os.chdir(tmp)
         try:
-            compiled = build(jit_options(tmp, name))
+            compiled = build(opts)
+        except RuntimeError:
+            # Ctrl-C killed the compiler (CasADi's system() call ignores it meanwhile)
+            if wrapper.with_suffix(".running").exists():
+                raise KeyboardInterrupt from None
+            raise
         finally:
             os.chdir(cwd)
         staging = Path(tmp) / path.name
@@ -154,6 +166,40 @@ def _load_embedded(path: Path) -> ca.Function | None:
         finally:
             _remove_extracted(path.parent)
     return None
+
+
+#: Functions compiled in this process (the progress notes count them).
+_COMPILED = [0]
+
+
+def _announce(name: str) -> None:
+    """Say on stderr that a compile starts: it can take from a second to minutes."""
+    _COMPILED[0] += 1
+    note(f"compiling function {_COMPILED[0]} of this run to C: {name} (once, then cached)")
+
+
+def _compiler_wrapper(folder: Path) -> Path:
+    """A shell script in ``folder`` that runs the C compiler and tells an interrupt apart.
+
+    CasADi runs the compiler through ``system()``, which ignores SIGINT in this process
+    while the compiler runs: a Ctrl-C kills only the compiler, and CasADi reports a failed
+    compile. The script leaves ``<script>.running`` while the compiler runs and removes it
+    when the compiler ends by itself (not of SIGINT), so a file left behind after a
+    failure means the compile was interrupted.
+    """
+    script = folder / "cc.sh"
+    running = shlex.quote(str(script.with_suffix(".running")))
+    # 130: the compiler died of SIGINT (when the shell itself survives the Ctrl-C)
+    script.write_text(
+        "#!/bin/sh\n"
+        f": > {running}\n"
+        f'{shlex.quote(_compiler())} "$@"\n'
+        "status=$?\n"
+        f"[ $status -eq 130 ] || rm -f {running}\n"
+        "exit $status\n"
+    )
+    script.chmod(0o755)
+    return script
 
 
 #: A file that marks a build folder as in use.
@@ -265,9 +311,11 @@ def shared_library_function(fn: ca.Function, *, flags: tuple[str, ...] = ("-O1",
     folder.mkdir(parents=True, exist_ok=True)
     lib = folder / f"{key}.so"
     if not lib.is_file():
+        _announce(fn.name())
         try:
             _build_library(fn, lib, flags)
         except (OSError, subprocess.CalledProcessError, RuntimeError):
+            check_interrupt()  # the compiler died of a Ctrl-C: stop, do not fall back
             return fn
     try:
         ext = ca.external(fn.name(), str(lib))

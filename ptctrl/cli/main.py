@@ -26,6 +26,7 @@ from ptctrl.cli import closed_loop, demo, engine, export, params, report, simula
 from ptctrl.cli.parser import CommandParser
 from ptctrl.cli.quiet import casadi_warnings_filtered, solver_failure
 from ptctrl.errors import PtctrlError
+from ptctrl.progress import interruptible, set_quiet
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
@@ -83,10 +84,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version (0) and usage errors (2)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     debug = bool(os.environ.get("PTCTRL_DEBUG"))
+    # progress on stderr, but none with machine-readable output
+    set_quiet(bool(getattr(args, "json", False) or getattr(args, "quiet", False)))
     try:
         if debug:  # CasADi's warnings too
-            return int(args.func(args))
-        with casadi_warnings_filtered():
+            with interruptible():
+                return int(args.func(args))
+        # Ctrl-C that a solver caught (and the failure it caused) -> KeyboardInterrupt
+        with casadi_warnings_filtered(), interruptible():
             return int(args.func(args))
     except PtctrlError as exc:
         message = str(exc)

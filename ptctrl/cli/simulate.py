@@ -75,7 +75,6 @@ def summary_json(kpis: object) -> dict[str, object]:
 def _run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from ptctrl.cli.progress import progress_bar
     from ptctrl.cycles import load_cycle
 
     # the inputs first: a bad cycle, segment or parameter file fails before the stack loads
@@ -84,15 +83,14 @@ def _run(args: argparse.Namespace) -> int:
 
     from ptctrl.powertrain import run_cycle, solver_defaults
 
-    with progress_bar(cycle.duration, "simulating", enabled=not args.json) as update:
-        run = run_cycle(
-            cycle,
-            params=params,
-            engine=args.engine,
-            dt=args.dt,
-            options=replace(solver_defaults(args.engine), jit=True),
-            progress=update,
-        )
+    # progress on stderr: the simulation's own (ptctrl.progress; silent with --json)
+    run = run_cycle(
+        cycle,
+        params=params,
+        engine=args.engine,
+        dt=args.dt,
+        options=replace(solver_defaults(args.engine), jit=True),
+    )
     summary = summary_json(run.kpis)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -31,6 +31,7 @@ from ptctrl.cache import shared_library_function
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.derivatives import nlp_derivatives, structure
 from ptctrl.mpc.transcription import Transcription
+from ptctrl.progress import check_interrupt
 
 __all__ = ["SOLVERS", "MpcSolver", "SolveResult", "make_solver"]
 
@@ -130,9 +131,12 @@ class NlpSolver(MpcSolver):
         try:
             sol = self.solver(**args)
         except RuntimeError as exc:  # evaluation errors (NaN) surface as exceptions
+            check_interrupt()
             return SolveResult(
                 np.asarray(w0, float), np.inf, False, f"error: {exc}", 0, time.perf_counter() - t0
             )
+        # IPOPT stops on Ctrl-C ("User_Requested_Stop") and returns: stop here instead
+        check_interrupt()
         elapsed = time.perf_counter() - t0
         stats = self.solver.stats()
         w = np.array(sol["x"]).ravel()

@@ -17,6 +17,7 @@ import numpy as np
 
 from ptctrl.errors import SimulationError
 from ptctrl.plant.plant import Plant
+from ptctrl.progress import Progress, check_interrupt
 from ptctrl.sim.inputs import SignalLike, as_signal
 from ptctrl.sim.options import SolverOptions
 from ptctrl.sim.recorder import Recorder
@@ -125,7 +126,9 @@ def simulate_closed_loop(
     options
         Integrator settings.
     progress
-        Called with the simulated time [s] about once per simulated second (progress bars).
+        Called with the simulated time [s] about once per simulated second (progress bars);
+        default: a :class:`~ptctrl.progress.Progress` on stderr (silent for short runs,
+        under ``ptctrl.progress.set_quiet(True)`` and inside another one's run).
     record_dt
         Output interval [s] if finer than ``dt`` (e.g. to resolve the crank-angle
         engine's torque pulsation with a 10 Hz controller); it must divide ``dt``.
@@ -159,12 +162,14 @@ def simulate_closed_loop(
     actions: list[Action] = []
     step_times: list[float] = []
     n_steps = int(np.ceil(t_final / dt - 1e-9))
+    bar = Progress(t_final, "simulating", unit="s") if progress is None else None
     for k in range(n_steps + 1):
         t = min(k * dt, t_final)
         y = dict(zip(measured, map(float, sim.measure(measured)), strict=True))
         c0 = time.perf_counter()
         action = controller.step(t, y)
         step_times.append(time.perf_counter() - c0)
+        check_interrupt()  # a Ctrl-C that the controller's solver caught
         actions.append(action)
         if action.modes:
             sim.command_modes(action.modes, cause="controller")
@@ -195,8 +200,12 @@ def simulate_closed_loop(
                 sim.advance(t_rec)
                 recorder.sample()
             sim.advance(t_next)
-            if progress is not None and int(sim.t) != int(t):
+            if bar is not None:
+                bar.update(sim.t)  # rate-limited, and checks for Ctrl-C
+            elif progress is not None and int(sim.t) != int(t):
                 progress(sim.t)
+    if bar is not None:
+        bar.close()
     wall = time.perf_counter() - wall0
     result = recorder.result(wall)
     return ClosedLoopResult(result, tuple(actions), np.array(step_times))
