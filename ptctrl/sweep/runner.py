@@ -13,16 +13,15 @@ on the backend or the number of workers.
 
 from __future__ import annotations
 
-import importlib.util
 import multiprocessing
 import os
-import sys
 import time
 import uuid
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from ptctrl.errors import PtctrlError
+from ptctrl.progress import Progress, set_quiet
 from ptctrl.sweep.results import SweepResult, case_table
 from ptctrl.sweep.tasks import make_task
 
@@ -91,18 +90,27 @@ class _NoProgress:
         pass
 
 
+class _CaseProgress:
+    """Cases done on a :class:`~ptctrl.progress.Progress` (``update(1)`` per case)."""
+
+    def __init__(self, total: int, desc: str) -> None:
+        self._bar = Progress(total, desc, unit="cases")
+        self._done = 0
+
+    def update(self, n: int = 1) -> None:
+        self._done += n
+        self._bar.update(self._done)
+
+    def close(self) -> None:
+        self._bar.close()
+
+
 def _progress_bar(progress: bool | None, total: int, desc: str) -> Any:
-    """A tqdm bar on stderr; ``None``: only if tqdm is installed and stderr is a terminal."""
+    """Progress on stderr (:mod:`ptctrl.progress`: a bar on a terminal, sparse lines
+    otherwise); ``False``: none."""
     if progress is False:
         return _NoProgress()
-    available = importlib.util.find_spec("tqdm") is not None
-    if progress is None and not (available and sys.stderr.isatty()):
-        return _NoProgress()
-    if not available:
-        raise PtctrlError(f"the progress bar needs tqdm: {_DASK_HINT}")
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="case", file=sys.stderr, dynamic_ncols=True)
+    return _CaseProgress(total, desc)
 
 
 # -- backends ---------------------------------------------------------------------------------
@@ -145,7 +153,10 @@ def _run_local(payloads: Sequence[Payload], workers: int, bar: Any) -> list[dict
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     results: list[dict[str, Any] | None] = [None] * len(payloads)
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context())
+    # the workers' own simulations report nothing: the sweep's bar is the progress
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=_pool_context(), initializer=set_quiet, initargs=(True,)
+    )
     try:
         futures = {pool.submit(evaluate_case, *p): n for n, p in enumerate(payloads)}
         for future in as_completed(futures):
@@ -229,8 +240,8 @@ def run_sweep(
         ``0`` evaluates the cases in this process, one after the other. Ignored with a
         scheduler (the cluster has its own workers).
     progress
-        Show a tqdm progress bar on stderr; ``None``: when tqdm is installed and stderr
-        is a terminal.
+        ``False``: no progress on stderr (else :mod:`ptctrl.progress`: a bar on a
+        terminal, a line every few seconds otherwise).
     connect_timeout
         Seconds to wait for the Dask scheduler.
 
@@ -242,7 +253,7 @@ def run_sweep(
     Raises
     ------
     PtctrlError
-        The Dask scheduler cannot be reached, dask/tqdm is missing where needed, or the
+        The Dask scheduler cannot be reached, dask is missing where needed, or the
         task cannot be built.
 
     Notes
