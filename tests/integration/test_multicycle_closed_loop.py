@@ -14,7 +14,7 @@ from ptctrl.cycles import load_cycle
 from ptctrl.evaluation.runner import run_closed_loop
 from ptctrl.powertrain import build_powertrain, default_parameters, standstill_state
 
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+pytestmark = pytest.mark.integration
 
 RPM = math.pi / 30
 
@@ -38,6 +38,7 @@ def test_settled_idle_is_at_the_idle_target_with_the_car_held():
 # the shift MPC engages the lock-up with a capacity just above the predicted pump torque,
 # which the engine's firing pulses cross: the clutch sticks and slips at zero relative
 # acceleration, the grazing case of SolverOptions.boundary_lookahead (it used to chatter)
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", ["baseline", "throttle-mpc", "shift-mpc"])
 def test_launch_segment_runs_without_fallbacks_and_tracks(controller):
     cycle = load_cycle("udds").segment(15.0, 15.0)  # idle, then the first acceleration
@@ -50,6 +51,7 @@ def test_launch_segment_runs_without_fallbacks_and_tracks(controller):
     assert res["vehicle.v"][-1] > 4.0  # the car launched
 
 
+@pytest.mark.slow
 def test_cli_simulates_a_drive_cycle_segment_with_the_multicycle_engine(capsys, tmp_path):
     import json
 
