@@ -33,7 +33,7 @@ THESIS_TITLE = "Acausal Powertrain Modelling with Application to Model-based Pow
 _BACK = "../index.html"
 
 
-def _controllers(cycle, params):  # type: ignore[no-untyped-def]
+def _controllers(cycle, params):
     """Baseline, plus the throttle MPC when the MPC package registers one."""
     from ptctrl.powertrain import baseline_controller
 

@@ -83,7 +83,7 @@ class RippleTable:
 
     rows: tuple[GearRipple, ...]
 
-    def to_dataframe(self):  # type: ignore[no-untyped-def]
+    def to_dataframe(self):
         """One row per gear, with the attenuation in dB."""
         import pandas as pd
 
@@ -95,7 +95,7 @@ class RippleTable:
         """JSON-able rows."""
         return [{**vars(r), "attenuation_db": r.attenuation_db} for r in self.rows]
 
-    def plot(self):  # type: ignore[no-untyped-def]
+    def plot(self):
         """Bar chart of the firing-order amplitude on both shafts per gear."""
         import matplotlib.pyplot as plt
 

@@ -88,7 +88,7 @@ def casadi_warnings_filtered() -> Iterator[CasadiFilter]:
     """Run the body with ``sys.stderr`` filtered by a :class:`CasadiFilter`."""
     original = sys.stderr
     stream = CasadiFilter(original)
-    sys.stderr = stream  # type: ignore[assignment]
+    sys.stderr = stream
     try:
         yield stream
     finally:

@@ -13,7 +13,7 @@ from ptctrl.sim import ClosedLoopResult, SolverOptions, simulate_closed_loop
 __all__ = ["ramp", "run_profile"]
 
 
-def ramp(t0: float, t1: float, v0: float, v1: float):  # type: ignore[no-untyped-def]
+def ramp(t0: float, t1: float, v0: float, v1: float):
     """Piecewise-linear ``v0 → v1`` between ``t0`` and ``t1`` [s], held outside."""
 
     def value(t: float) -> float:

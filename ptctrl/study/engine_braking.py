@@ -22,7 +22,7 @@ def _throttle(t: float) -> float:
     return 0.5 * min(t / 10.0, 1.0)
 
 
-def engine_braking_comparison(t_final: float, params=None):  # type: ignore[no-untyped-def]
+def engine_braking_comparison(t_final: float, params=None):
     """``(in_gear, neutral)`` results: coasting in gear vs in neutral after the release."""
     in_gear = run_profile(PedalProfile(throttle=_throttle), t_final, params=params)
     neutral = run_profile(

@@ -26,7 +26,7 @@ THROTTLE = ramp(0.0, 10.0, 0.0, 0.12)
 ENGAGE_AT = 15.0
 
 
-def lockup_comparison(t_final: float, params=None):  # type: ignore[no-untyped-def]
+def lockup_comparison(t_final: float, params=None):
     """``(open, locked)`` closed-loop results; lock-up engages at ``ENGAGE_AT`` seconds."""
     open_run = run_profile(PedalProfile(throttle=THROTTLE), t_final, params=params)
     locked_run = run_profile(

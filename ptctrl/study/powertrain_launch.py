@@ -13,7 +13,7 @@ from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 __all__ = ["STUDY", "launch_summary"]
 
 
-def launch_summary(res) -> dict[str, float]:  # type: ignore[no-untyped-def]
+def launch_summary(res) -> dict[str, float]:
     """Key figures of a launch: 0–100 km/h time, top speed, shifts, fuel."""
     t, v = res.t, m_s_to_kmh(res["vehicle.v"])
     reached = np.where(v >= 100.0)[0]
