@@ -238,3 +238,16 @@ def test_finer_grid_converges(bench) -> None:
     r_fine = abs(tc_dyno.energy_numbers(fine)["relative_residual"])
     assert r_fine < 0.7 * r_coarse
     assert r_fine < 2e-4
+
+
+def test_coarser_grid_converges_towards_the_reference(bench) -> None:
+    """Fast representative of :func:`test_finer_grid_converges` (slow): doubling the
+    output interval instead of halving it, the same reversal and a larger residual."""
+    example, reference = bench
+    coarser = example.simulate(2 * DT)
+    t_ref = tc_dyno.flow_reversals(reference.t, reference["converter.Q"])[0]["t"]
+    t_coarser = tc_dyno.flow_reversals(coarser.t, coarser["converter.Q"])[0]["t"]
+    assert t_coarser == pytest.approx(t_ref, abs=0.02)
+    r_ref = abs(tc_dyno.energy_numbers(reference)["relative_residual"])
+    r_coarser = abs(tc_dyno.energy_numbers(coarser)["relative_residual"])
+    assert r_ref < 0.7 * r_coarser
