@@ -6,7 +6,8 @@ Here the derivatives are formed per stage — the gradient and constraint Jacobi
 compiled stage-Jacobian function, the exact Hessian of the Lagrangian from a compiled
 stage-Hessian function — each evaluated for all stages in one mapped call, and assembled
 into the NLP's sparse matrices through index lists computed once. The NLP solvers take
-them as their ``grad_f``, ``jac_g`` and ``hess_lag`` options.
+them as their ``grad_f``, ``jac_g`` and ``hess_lag`` options: IPOPT the upper triangle
+of the Hessian, ``sqpmethod`` (which asserts a symmetric sparsity) the whole matrix.
 """
 
 from __future__ import annotations
@@ -73,11 +74,13 @@ def structure(tr: Transcription) -> Structure:
 @dataclass(frozen=True)
 class NlpDerivatives:
     """``grad_f(x, p) -> (f, grad)``, ``jac_g(x, p) -> (g, J)``,
-    ``hess_lag(x, p, lam_f, lam_g) -> triu(H)`` as MX Functions over compiled stage maps."""
+    ``hess_lag(x, p, lam_f, lam_g) -> triu(H)`` and ``hess_lag_full(…) -> H`` (both
+    triangles, the same values) as MX Functions over compiled stage maps."""
 
     grad_f: ca.Function
     jac_g: ca.Function
     hess_lag: ca.Function
+    hess_lag_full: ca.Function
 
 
 def _stage_hessian(tr: Transcription) -> ca.Function:
@@ -128,14 +131,11 @@ def nlp_derivatives(tr: Transcription, *, jit: bool = True) -> NlpDerivatives:
     # Hk is (nV, N*nV): block k in columns; row-major flattening of each block
     H_vals = ca.vertcat(*[ca.vec(Hk[:, k * nV : (k + 1) * nV].T) for k in range(N)], ca.vec(HN.T))
     H = ca.MX(st.H_triu, H_vals[list(st.H_triu_src)])
+    H_full = ca.MX(st.H, H_vals[list(st.H_src)])
+    lag_in, lag_names = [x, p, lam_f, lam_g], ["x", "p", "lam_f", "lam_g"]
     return NlpDerivatives(
         grad_f=ca.Function("grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
         jac_g=ca.Function("jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac_g_x"]),
-        hess_lag=ca.Function(
-            "hess_lag",
-            [x, p, lam_f, lam_g],
-            [H],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-        ),
+        hess_lag=ca.Function("hess_lag", lag_in, [H], lag_names, ["triu_hess_gamma_x_x"]),
+        hess_lag_full=ca.Function("hess_lag", lag_in, [H_full], lag_names, ["hess_gamma_x_x"]),
     )
