@@ -2,8 +2,9 @@
 
 ``ipopt``
     Interior point on the full NLP (exact Hessian): the reference.
-``sqp-qpoases``, ``sqp-osqp``
-    CasADi's ``sqpmethod`` (exact Hessian, line search) with the named QP back-end.
+``sqp-qpoases``
+    CasADi's ``sqpmethod`` (exact Hessian, negative eigenvalues of its diagonal blocks
+    clipped, line search) with qpOASES.
 ``fatrop``
     Structure-exploiting interior point for OCPs (detects the stage structure).
 ``rti-qpoases``, ``rti-osqp``, ``rti-hpipm``, ``rti-daqp``
@@ -15,10 +16,19 @@
 
 Every solver returns a :class:`SolveResult`; none raises on a failed solve (the
 controller decides what to do with ``success=False``).
+
+There is no ``sqpmethod`` with OSQP (CasADi 3.8): its steps reach the optimum, but the
+multipliers of OSQP's QPs jitter from step to step at the converged point (the dual
+infeasibility of the NLP jumps between ~1e-7 and ~2), so ``sqpmethod`` stops with
+"search direction too small" or at its iteration limit in about a third of the closed
+loop's solves, at ~3 s a solve. OSQP is still available in the real-time iteration
+(``rti-osqp``), whose Gauss–Newton step needs no converged multipliers.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -95,24 +105,58 @@ class MpcSolver:
         raise NotImplementedError
 
 
-_USER_DERIVATIVES = {"ipopt": ("grad_f", "jac_g", "hess_lag"), "sqpmethod": ("hess_lag",)}
+#: Which plug-ins take which user derivatives (CasADi 3.8), option -> field of
+#: :class:`~ptctrl.mpc.derivatives.NlpDerivatives`: FATROP none, ``sqpmethod`` only the
+#: Hessian, and the whole of it (it asserts a symmetric sparsity; IPOPT takes the upper
+#: triangle); the rest CasADi derives (and evaluates in its virtual machine).
+_USER_DERIVATIVES = {
+    "ipopt": {"grad_f": "grad_f", "jac_g": "jac_g", "hess_lag": "hess_lag"},
+    "sqpmethod": {"hess_lag": "hess_lag_full"},
+}
+
+
+def _stdout_silenced(silence: bool = True) -> contextlib.AbstractContextManager[Any]:
+    """Python's ``sys.stdout`` swallowed while the block runs (when ``silence``).
+
+    qpOASES prints its copyright banner whenever CasADi constructs one of its QP objects,
+    before CasADi passes ``printLevel`` on; CasADi routes it to ``sys.stdout``, where it
+    would land in the middle of ``--json`` output.
+    """
+    return contextlib.redirect_stdout(io.StringIO()) if silence else contextlib.nullcontext()
 
 
 class NlpSolver(MpcSolver):
-    """``ca.nlpsol`` on the whole NLP (IPOPT, sqpmethod, FATROP)."""
+    """``ca.nlpsol`` on the whole NLP (IPOPT, sqpmethod, FATROP).
+
+    ``flip_gaps`` poses the gap constraints as ``X_{k+1} − F(X_k, U_k)`` (the form
+    FATROP's structure detection requires) instead of the transcription's
+    ``F(X_k, U_k) − X_{k+1}``; their multipliers change sign in and out.
+    """
 
     def __init__(
-        self, tr: Transcription, plugin: str, opts: dict[str, Any], *, jit: bool = True
+        self,
+        tr: Transcription,
+        plugin: str,
+        opts: dict[str, Any],
+        *,
+        jit: bool = True,
+        flip_gaps: bool = False,
     ) -> None:
         super().__init__(tr)
         self.name = plugin
         d = nlp_derivatives(tr, jit=jit)
-        given = {"grad_f": d.grad_f, "jac_g": d.jac_g, "hess_lag": d.hess_lag}
-        # which plug-ins take which user derivatives (CasADi 3.8): FATROP none, sqpmethod
-        # only the Hessian; the rest CasADi derives (and evaluates in its virtual machine)
-        accepted = _USER_DERIVATIVES.get(plugin, ())
-        opts = {**{k: v for k, v in given.items() if k in accepted}, **opts}
-        self.solver = ca.nlpsol("mpc", plugin, tr.nlp, opts)
+        accepted = _USER_DERIVATIVES.get(plugin, {})
+        opts = {**{k: getattr(d, field) for k, field in accepted.items()}, **opts}
+        nlp, self._lbg, self._ubg = tr.nlp, tr.lbg, tr.ubg
+        self._sign: np.ndarray | None = None
+        if flip_gaps:
+            sign = np.tile(np.concatenate([-np.ones(tr.nX), np.ones(tr.nh)]), tr.N)
+            nlp = {**nlp, "g": ca.DM(sign) * nlp["g"]}
+            self._lbg = np.where(sign < 0, -tr.ubg, tr.lbg)
+            self._ubg = np.where(sign < 0, -tr.lbg, tr.ubg)
+            self._sign = sign
+        with _stdout_silenced(opts.get("qpsol") == "qpoases"):
+            self.solver = ca.nlpsol("mpc", plugin, nlp, opts)
 
     def solve(self, w0: np.ndarray, p: np.ndarray, lam_g0: np.ndarray | None = None) -> SolveResult:
         tr = self.tr
@@ -122,11 +166,11 @@ class NlpSolver(MpcSolver):
             "p": p,
             "lbx": lbw,
             "ubx": ubw,
-            "lbg": tr.lbg,
-            "ubg": tr.ubg,
+            "lbg": self._lbg,
+            "ubg": self._ubg,
         }
         if lam_g0 is not None:
-            args["lam_g0"] = lam_g0
+            args["lam_g0"] = lam_g0 if self._sign is None else self._sign * lam_g0
         t0 = time.perf_counter()
         try:
             sol = self.solver(**args)
@@ -138,7 +182,12 @@ class NlpSolver(MpcSolver):
         # IPOPT stops on Ctrl-C ("User_Requested_Stop") and returns: stop here instead
         check_interrupt()
         elapsed = time.perf_counter() - t0
-        stats = self.solver.stats()
+        try:
+            stats = self.solver.stats()
+        except RuntimeError:
+            # sqpmethod leaves its return status unset when a QP fails (error_on_fail
+            # off), and stats() then raises
+            stats = {"success": False, "return_status": "QP failed"}
         w = np.array(sol["x"]).ravel()
         iters = int(
             stats.get(
@@ -148,6 +197,7 @@ class NlpSolver(MpcSolver):
                 else 0,
             )
         )
+        lam_g = np.array(sol["lam_g"]).ravel()
         return SolveResult(
             w,
             float(sol["f"]),
@@ -155,7 +205,7 @@ class NlpSolver(MpcSolver):
             str(stats.get("return_status", "")),
             iters,
             elapsed,
-            np.array(sol["lam_g"]).ravel(),
+            lam_g if self._sign is None else self._sign * lam_g,
         )
 
 
@@ -206,7 +256,8 @@ class RtiSolver(MpcSolver):
         opts = dict(qp_opts or {})
         if qp == "hpipm":
             opts.update({"N": N, "nx": [nX] * (N + 1), "nu": [nU] * N + [0], "ng": [nh] * N + [0]})
-        self.qp = ca.conic("qp", qp, {"h": self._H_sp, "a": self._A_sp}, opts)
+        with _stdout_silenced(qp == "qpoases"):
+            self.qp = ca.conic("qp", qp, {"h": self._H_sp, "a": self._A_sp}, opts)
 
     def _qp_data(
         self, w: np.ndarray, p: np.ndarray
@@ -313,12 +364,9 @@ def _ipopt(tr: Transcription, max_iter: int, tol: float, extra: dict[str, Any]) 
 def _sqp(qp: str) -> Callable[[Transcription, int, float, dict[str, Any]], MpcSolver]:
     def make(tr: Transcription, max_iter: int, tol: float, extra: dict[str, Any]) -> MpcSolver:
         jit = bool(extra.pop("jit", True))
-        qp_opts: dict[str, Any] = {"printLevel": "none"} if qp == "qpoases" else {}
-        if qp == "osqp":
-            qp_opts = {"osqp": {"verbose": False}}
         opts = {
             "qpsol": qp,
-            "qpsol_options": {**qp_opts, "error_on_fail": False},
+            "qpsol_options": {**_SQP_QP_OPTIONS.get(qp, {}), "error_on_fail": False},
             "print_header": False,
             "print_iteration": False,
             "print_status": False,
@@ -327,7 +375,15 @@ def _sqp(qp: str) -> Callable[[Transcription, int, float, dict[str, Any]], MpcSo
             "tol_pr": tol,
             "tol_du": tol,
             "error_on_fail": False,
-            "convexify_strategy": "regularize",
+            # The exact Hessian is indefinite (smallest eigenvalue ~ -1 against ~4e4):
+            # 'regularize' adds its Gershgorin bound (~6e3) to the diagonal, which
+            # shrinks every step to ~1e-4 and no solve converges in 50 iterations;
+            # clipping the negative eigenvalues of each diagonal block keeps the Newton
+            # step elsewhere. CasADi's default of 50 iterations of that
+            # eigendecomposition does not converge on these blocks (the solve then
+            # stops with its QP unsolved).
+            "convexify_strategy": "eigen-clip",
+            "max_iter_eig": 100_000,
             **extra,
         }
         return NlpSolver(tr, "sqpmethod", opts, jit=jit)
@@ -335,20 +391,25 @@ def _sqp(qp: str) -> Callable[[Transcription, int, float, dict[str, Any]], MpcSo
     return make
 
 
+#: QP options of the SQP methods.
+_SQP_QP_OPTIONS: dict[str, dict[str, Any]] = {"qpoases": {"printLevel": "none"}}
+
+
 def _fatrop(tr: Transcription, max_iter: int, tol: float, extra: dict[str, Any]) -> MpcSolver:
     jit = bool(extra.pop("jit", True))
     opts = {
         "structure_detection": "auto",
+        # which constraints are equalities (the gaps; FATROP's 'auto' detection needs it)
+        "equality": [bool(e) for e in tr.lbg == tr.ubg],
         "print_time": False,
         "fatrop.print_level": 0,
         "fatrop.max_iter": max_iter,
         "fatrop.tol": tol,
         "fatrop.mu_init": 1e-3,
-        "fatrop.warm_start_init_point": True,
         "error_on_fail": False,
         **extra,
     }
-    return NlpSolver(tr, "fatrop", opts, jit=jit)
+    return NlpSolver(tr, "fatrop", opts, jit=jit, flip_gaps=True)
 
 
 def _qp_options(qp: str) -> dict[str, Any]:
@@ -389,7 +450,6 @@ def _rti(qp: str, iterations: int) -> Callable[..., MpcSolver]:
 SOLVERS: dict[str, Callable[..., MpcSolver]] = {
     "ipopt": _ipopt,
     "sqp-qpoases": _sqp("qpoases"),
-    "sqp-osqp": _sqp("osqp"),
     "fatrop": _fatrop,
     **{f"rti-{qp}": _rti(qp, 1) for qp in ("qpoases", "osqp", "hpipm", "daqp")},
     **{f"sqp-gn-{qp}": _rti(qp, 0) for qp in ("qpoases", "hpipm")},
