@@ -23,20 +23,11 @@ from ptctrl.mpc.solvers import SOLVERS
 #: KPIs that measure wall time, which no run repeats.
 TIMING = {"solve_ms", "step_ms", "wall_time_s", "real_time_factor"}
 
-#: Solvers that do not run on this problem today (they fail before the first solve).
-BROKEN = {
-    "sqp-qpoases": "sqpmethod rejects the upper-triangular hess_lag ('Hessian must be symmetric')",
-    "sqp-osqp": "sqpmethod rejects the upper-triangular hess_lag ('Hessian must be symmetric')",
-    "fatrop": "structure_detection 'auto' needs the 'equality' option",
-}
-
 
 def _solver_params() -> list[Any]:
     params = []
     for name in sorted(SOLVERS):
         marks = []
-        if name in BROKEN:
-            marks.append(pytest.mark.xfail(reason=BROKEN[name], raises=RuntimeError, strict=True))
         if name == "fatrop" and not ca.has_nlpsol("fatrop"):
             marks.append(pytest.mark.skip(reason="no FATROP in this CasADi build"))
         params.append(pytest.param(name, marks=marks, id=name))

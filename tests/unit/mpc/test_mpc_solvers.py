@@ -97,6 +97,36 @@ def test_rti_iterated_reaches_the_ipopt_optimum(instance, optimum):
     assert sqp.cost == pytest.approx(optimum.cost, rel=1e-4)
 
 
+def test_sqp_qpoases_reaches_the_ipopt_optimum(instance, optimum):
+    # sqpmethod takes the full (symmetric) Hessian and clips its negative eigenvalues
+    tr, w0, p = instance
+    sqp = make_solver(tr, "sqp-qpoases").solve(w0, p)
+    assert sqp.success, sqp.status
+    assert sqp.cost == pytest.approx(optimum.cost, rel=1e-4)
+
+
+@pytest.mark.skipif(not ca.has_nlpsol("fatrop"), reason="no FATROP in this CasADi build")
+def test_fatrop_reaches_the_ipopt_optimum(instance, optimum):
+    # from the zero-throttle rollout: like IPOPT, FATROP stops at another stationary point
+    # (cost 0.50) from w0
+    tr, _, p = instance
+    X0, P = p[: tr.nX] * tr.scale, tr.stage_parameters(p)
+    U = np.zeros((tr.N, tr.nU))
+    res = make_solver(tr, "fatrop").solve(tr.pack(tr.rollout(X0, U, P), U), p)
+    assert res.success, res.status
+    assert res.cost == pytest.approx(optimum.cost, rel=1e-4)
+    assert res.lam_g is not None
+    assert res.lam_g.shape == tr.lbg.shape
+
+
+def test_qpoases_prints_nothing_on_stdout(instance, capfd):
+    # qpOASES prints its banner from C whenever CasADi builds one of its QP objects
+    tr, w0, p = instance
+    for name in ("sqp-qpoases", "rti-qpoases"):
+        make_solver(tr, name).solve(w0, p)
+    assert capfd.readouterr().out == ""
+
+
 def test_rti_steps_from_re_simulated_plans_converge_to_the_optimum(instance, optimum):
     tr, w0, p = instance
     from ptctrl.evaluation.benchmarking import plan_cost
@@ -126,7 +156,8 @@ def test_unknown_solver_is_reported(instance):
 
     with pytest.raises(PtctrlError, match="unknown MPC solver"):
         make_solver(instance[0], "simplex")
-    assert {"ipopt", "rti-hpipm", "rti-qpoases", "fatrop"} <= set(SOLVERS)
+    assert {"ipopt", "rti-hpipm", "rti-qpoases", "sqp-qpoases", "fatrop"} <= set(SOLVERS)
+    assert "sqp-osqp" not in SOLVERS  # see the solvers module's docstring
 
 
 def test_step_damping_leaves_the_converged_optimum_unchanged(instance):
