@@ -19,6 +19,7 @@ pytestmark = pytest.mark.integration
 RPM = math.pi / 30
 
 
+@pytest.mark.slow  # compiles the crank-angle idle's modes (~2 min from an empty cache)
 def test_settled_idle_is_at_the_idle_target_with_the_car_held():
     plant = build_powertrain("multicycle")
     values = default_parameters("multicycle")

@@ -9,7 +9,22 @@ from ptctrl.study import all_studies, run_study
 pytestmark = pytest.mark.integration
 
 
-@pytest.mark.parametrize("name", [s.name for s in all_studies()])
+#: Studies whose quick run still takes a minute or more from an empty compile cache (the
+#: crank-angle engine's modes and the MPC problems are compiled first); their acceptance
+#: points have fast representatives (tests/integration/test_multicycle_short.py,
+#: tests/unit/mpc/test_shift_mpc_short.py, tests/unit/engine/test_cycle_sim.py), and the
+#: quick runs themselves are in the slow selection.
+SLOW_STUDIES = {"launch-multicycle", "mpc-cycles", "engine-dyno"}
+
+
+def _study_params() -> list:
+    return [
+        pytest.param(s.name, marks=[pytest.mark.slow] if s.name in SLOW_STUDIES else [])
+        for s in all_studies()
+    ]
+
+
+@pytest.mark.parametrize("name", _study_params())
 def test_study_runs_quick(tmp_path, name):
     output = run_study(name, tmp_path / name, quick=True, progress=lambda _m: None)
     assert output.files, name

@@ -20,6 +20,10 @@ from ptctrl.cycles import load_cycle
 from ptctrl.evaluation.runner import ClosedLoopRun, run_closed_loop
 from ptctrl.mpc.solvers import SOLVERS
 
+#: Solvers whose closed loop takes minutes from an empty compile cache (the full-space SQP
+#: builds and compiles its own QP and eigen-decomposition): run twice in the slow selection.
+SLOW_SOLVERS = {"sqp-qpoases", "fatrop"}
+
 #: KPIs that measure wall time, which no run repeats.
 TIMING = {"solve_ms", "step_ms", "wall_time_s", "real_time_factor"}
 
@@ -30,6 +34,8 @@ def _solver_params() -> list[Any]:
         marks = []
         if name == "fatrop" and not ca.has_nlpsol("fatrop"):
             marks.append(pytest.mark.skip(reason="no FATROP in this CasADi build"))
+        if name in SLOW_SOLVERS:
+            marks.append(pytest.mark.slow)
         params.append(pytest.param(name, marks=marks, id=name))
     return params
 
