@@ -78,7 +78,8 @@ class DriveCycle:
         end = min(start + duration, float(self.time[-1]))
         inner = self.time[(self.time > start) & (self.time < end)]
         t = np.concatenate([[start], inner, [end]])
-        return DriveCycle(f"{self.name}[{start:g}+{end - start:g}s]", t - start, self.speed_at(t))
+        speed = np.asarray(self.speed_at(t))  # an array, since t is one
+        return DriveCycle(f"{self.name}[{start:g}+{end - start:g}s]", t - start, speed)
 
     def to_dict(self) -> dict[str, object]:
         return {"name": self.name, "duration_s": self.duration, "distance_km": self.distance / 1e3}

@@ -55,6 +55,8 @@ def energy_breakdown(res: SimulationResult, lhv: float | None = None) -> dict[st
         pumping = 0.0
         fuel = (lhv or LHV_ISOOCTANE) * _integral(t, res["engine.fuel_rate"])
     e = res.energy_by_component
+    # energy_balance() above has already refused a result recorded without it
+    assert e is not None
     vehicle = res.energy_components.index("vehicle")
     kinetic = float(np.sum(e[-1, 0] - e[0, 0]))
     climbing = float(e[-1, 1, vehicle] - e[0, 1, vehicle])
