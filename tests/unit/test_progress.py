@@ -138,15 +138,15 @@ def test_a_failure_after_an_interrupt_is_an_interrupt() -> None:
 
 def test_cli_simulate_reports_progress_on_stderr_only(tmp_path: Path) -> None:
     env = {**os.environ, "PTCTRL_PROGRESS_INTERVAL": "0"}
-    command = [sys.executable, "-m", "ptctrl", "simulate", "--cycle", "udds", "--duration", "30"]
+    command = [sys.executable, "-m", "ptctrl", "simulate", "--cycle", "udds", "--duration", "5"]
     done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     lines = done.stderr.splitlines()
-    assert any(line.startswith("simulating: ") and "of 30 s)" in line for line in lines)
-    assert lines[-1].startswith("simulating: done (30 s in ")
+    assert any(line.startswith("simulating: ") and "of 5 s)" in line for line in lines)
+    assert lines[-1].startswith("simulating: done (5 s in ")
     assert "simulating" not in done.stdout
     done = subprocess.run([*command, "--json"], cwd=tmp_path, env=env, capture_output=True,
                           text=True)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "simulating" not in done.stderr
-    assert json.loads(done.stdout)["cycle"] == "udds[0+30s]"
+    assert json.loads(done.stdout)["cycle"] == "udds[0+5s]"
