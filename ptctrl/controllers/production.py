@@ -16,7 +16,7 @@ The calibration is the ``[production_shift]`` and ``[production_lockup]`` tables
 ``ptctrl/data/params/sedan_calibration.toml`` (:class:`ProductionCalibration`).
 
 The slip-controlled engagement here is a capacity ramp of its own:
-:class:`ptctrl.mpc.lockup.LockupCommand`, the MPC's model-based slip controller, lives in
+:class:`ptctrl.controllers.lockup.LockupCommand`, the MPC's model-based slip controller, lives in
 the MPC layer (it needs the quasi-static model's converter map), which the controllers do
 not import.
 """
@@ -32,18 +32,17 @@ import numpy as np
 from ptctrl.controllers.baseline import EngineCalibration
 from ptctrl.controllers.drivability import DrivabilityConstraints, calibration_values
 from ptctrl.controllers.driver import Driver, DriverGains
+from ptctrl.controllers.shift_guard import overall_ratios
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import ParameterError
-from ptctrl.plant.component import Component, Parameter
-from ptctrl.plant.driveline import AutomaticGearbox, RoadLoad, Tire
-from ptctrl.plant.library import IdealGear
+from ptctrl.plant.component import Parameter
+from ptctrl.plant.driveline import RoadLoad
 from ptctrl.sim.closed_loop import Action
 
 __all__ = [
     "ProductionCalibration",
     "ProductionController",
     "SlipControlledLockup",
-    "overall_ratios",
 ]
 
 _GEARS = (1, 2, 3, 4)
@@ -235,25 +234,6 @@ class ProductionCalibration:
     def downshift_speed(self, gear: int, pedal: float) -> float:
         """Vehicle speed [m/s] below which ``gear`` (2–4) shifts down at ``pedal`` [1]."""
         return self._line(self.down_light[gear - 2], self.down_heavy[gear - 2], pedal)
-
-
-def _declared(params: Mapping[str, float], path: str, cls: type[Component]) -> float:
-    name = path.split(".", 1)[1]
-    value = params.get(path, cls.parameter_declarations()[name].default)
-    if value is None:
-        raise ParameterError(f"{path}: no value given and no declared default")
-    return float(value)
-
-
-def overall_ratios(params: Mapping[str, float]) -> tuple[float, ...]:
-    """Turbine speed per vehicle speed in gears 1–4 [rad/s per m/s]: gear ratio × final
-    drive / rolling radius (``gearbox.ratio_k``, ``final_drive.ratio``, ``tire.r`` of
-    ``params``, or their declared defaults)."""
-    final = _declared(params, "final_drive.ratio", IdealGear)
-    radius = _declared(params, "tire.r", Tire)
-    return tuple(
-        _declared(params, f"gearbox.ratio_{g}", AutomaticGearbox) * final / radius for g in _GEARS
-    )
 
 
 @dataclass

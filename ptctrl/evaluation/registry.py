@@ -16,6 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from ptctrl.controllers.drivability import DrivabilityConstraints
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import PtctrlError
 from ptctrl.plant import Plant
@@ -56,6 +57,8 @@ class ControllerContext:
         Plant name (:data:`PLANTS`).
     options
         Controller-specific options (e.g. ``{"solver": "rti-hpipm", "weights": {...}}``).
+    initial_gear
+        Gear the plant starts in (1 from a standstill; a mid-cycle start's trimmed gear).
     """
 
     cycle: DriveCycle
@@ -64,6 +67,14 @@ class ControllerContext:
     grade: float = 0.0
     plant: str = "mvem"
     options: Mapping[str, Any] = field(default_factory=dict)
+    initial_gear: int = 1
+
+    @property
+    def constraints(self) -> DrivabilityConstraints:
+        """The drivability constraint set every controller keeps: the shipped
+        ``[drivability]`` table with the ``drivability.`` paths of ``params`` as
+        overrides."""
+        return DrivabilityConstraints.from_parameters(self.params)
 
 
 @dataclass(frozen=True)
@@ -170,8 +181,8 @@ def dp(ctx: ControllerContext) -> Controller:
 
     Options: ``settings`` (dict of :class:`~ptctrl.mpc.dp.DpSettings` fields), ``lead_s``.
     """
+    from ptctrl.controllers.lockup import LockupCommand
     from ptctrl.mpc.dp import DpController, DpSettings, optimal_gears, road_load
-    from ptctrl.mpc.lockup import LockupCommand
     from ptctrl.mpc.quasi_static import cached_model
 
     opts = dict(ctx.options)

@@ -34,9 +34,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ptctrl.controllers import Driver, DriverGains, EngineCalibration
+from ptctrl.controllers.lockup import LockupCommand
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import PtctrlError
-from ptctrl.mpc.lockup import LockupCommand
 from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain
 from ptctrl.plant.driveline import RoadLoad
 from ptctrl.sim.closed_loop import Action

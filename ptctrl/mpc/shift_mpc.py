@@ -31,7 +31,7 @@ methods:
 crash the run: a failed solve applies the previous plan shifted by one sample, then the
 baseline driver's pedals; a gear plan without a feasible sequence falls back to the
 Table 3.3 schedule; each is counted in ``Action.info["fallbacks"]``. The lock-up clutch
-is engaged by slip control on the converter model (:class:`~ptctrl.mpc.lockup.LockupCommand`
+is engaged by slip control on the converter model (:class:`~ptctrl.controllers.lockup.LockupCommand`
 with the quasi-static model's converter characteristic).
 """
 
@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from ptctrl.controllers import Driver, DriverGains, EngineCalibration, ShiftSchedule
+from ptctrl.controllers.lockup import LockupCommand
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.control_model import gear_parameters
@@ -57,7 +58,6 @@ from ptctrl.mpc.dp import (
     state_index,
     transition_costs,
 )
-from ptctrl.mpc.lockup import LockupCommand
 from ptctrl.mpc.problem import MpcProblem
 from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain, cached_model
 from ptctrl.mpc.receding_horizon import RecedingHorizon

@@ -7,6 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
+from ptctrl.controllers.lockup import LockupCommand
 from ptctrl.cycles import load_cycle
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.dp import (
@@ -17,7 +18,6 @@ from ptctrl.mpc.dp import (
     sequence_fuel,
     transition_costs,
 )
-from ptctrl.mpc.lockup import LockupCommand
 from ptctrl.mpc.quasi_static import QuasiStaticPowertrain, cached_model
 from ptctrl.units import kmh_to_m_s, m_s_to_kmh, rpm_to_rad_s
 

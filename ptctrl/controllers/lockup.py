@@ -1,18 +1,28 @@
-"""Lock-up clutch commands shared by the DP replay and the shift MPC: a slip-controlled
-engagement (the capacity that closes the slip at a chosen rate, from the converter's
-steady pump torque) and a ramped release, so that the transmitted torque neither steps in
-(exciting the driveline's shuffle mode) nor drops out."""
+"""Lock-up clutch commands shared by every controller: a slip-controlled engagement (the
+capacity that closes the slip at a chosen rate, from the converter's steady pump torque
+when a characteristic is given) and a ramped release, so that the transmitted torque
+neither steps in (exciting the driveline's shuffle mode) nor drops out.
+
+The converter characteristic is anything with ``torques(w_p, w_t) -> (pump, turbine)``
+(:class:`ConverterTorques`); the MPC layer passes its quasi-static model's map
+(:class:`ptctrl.mpc.quasi_static.ConverterMap`), the baselines run without one."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
-from ptctrl.mpc.quasi_static import ConverterMap
+__all__ = ["ConverterTorques", "LockupCommand"]
 
-__all__ = ["LockupCommand"]
+
+class ConverterTorques(Protocol):
+    """A steady converter characteristic: pump and turbine torque [N·m] at pump and
+    turbine speed [rad/s]."""
+
+    def torques(self, w_p: Any, w_t: Any) -> tuple[Any, Any]: ...
 
 
 @dataclass
@@ -79,7 +89,7 @@ class LockupCommand:
     hold_margin: float = 25.0
     lock_ramp_s: float = 0.0
     release_s: float = 0.0
-    converter: ConverterMap | None = None
+    converter: ConverterTorques | None = None
     model_hold_margin: float = 20.0
     model_near_slip: float = 2.0
     state: str = "open"
