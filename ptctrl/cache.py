@@ -22,7 +22,12 @@ generated C into the working directory, so compiling works there) and moved to i
 name by an atomic rename, so parallel runs never read a half-written file; the temporary
 folder goes as a whole, and a warm run (everything loaded) writes nothing.
 
-The cache folder is ``$PTCTRL_CACHE_DIR`` or ``~/.cache/ptctrl``; delete it freely.
+The cache folder is ``$PTCTRL_CACHE_DIR`` or ``~/.cache/ptctrl``; delete it freely
+(``ptctrl cache clear``). It is bounded: after each new entry the oldest entries go until
+the folder holds at most ``$PTCTRL_CACHE_MAX_MB`` megabytes (default
+:data:`DEFAULT_MAX_MB`); ``ptctrl cache info`` (:func:`cache_info`) shows what it holds.
+Oldest means first written: a load never touches an entry, so that a warm run writes
+nothing, and the eviction order is the order of creation.
 """
 
 from __future__ import annotations
@@ -35,20 +40,28 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 
+from ptctrl.errors import PtctrlError
 from ptctrl.progress import check_interrupt, note
 
 __all__ = [
+    "DEFAULT_MAX_MB",
+    "CacheInfo",
     "cache_dir",
+    "cache_info",
     "cached_jit_function",
+    "clear_cache",
     "compiler_available",
+    "enforce_size_bound",
     "jit_function",
     "jit_integrator",
     "jit_options",
+    "max_cache_bytes",
     "shared_library_function",
 ]
 
@@ -61,6 +74,143 @@ def cache_dir() -> Path:
     """Folder of the compiled-code cache (created on use)."""
     root = os.environ.get("PTCTRL_CACHE_DIR") or Path.home() / ".cache" / "ptctrl"
     return Path(root)
+
+
+#: Default bound of the cache folder [MB]: every compiled function of the two plants, the
+#: crank-angle modes and the MPC problems of a full study fit a few times over (~0.3 GB).
+DEFAULT_MAX_MB = 2048.0
+
+#: File name endings of the cache's entries.
+_ENTRY_SUFFIXES = (".casadi", ".so")
+
+
+def max_cache_bytes() -> int:
+    """Size bound of the cache folder [bytes]: ``$PTCTRL_CACHE_MAX_MB`` or
+    :data:`DEFAULT_MAX_MB`.
+
+    Raises
+    ------
+    PtctrlError
+        ``$PTCTRL_CACHE_MAX_MB`` is not a positive number.
+    """
+    raw = os.environ.get("PTCTRL_CACHE_MAX_MB")
+    if raw is None or raw.strip() == "":
+        return int(DEFAULT_MAX_MB * 1e6)
+    try:
+        mb = float(raw)
+    except ValueError:
+        mb = float("nan")
+    if not mb > 0 or mb == float("inf"):
+        raise PtctrlError(f"PTCTRL_CACHE_MAX_MB={raw!r}: expected a positive number of megabytes")
+    return int(mb * 1e6)
+
+
+@dataclass(frozen=True)
+class CacheInfo:
+    """What the cache folder holds.
+
+    Attributes
+    ----------
+    folder
+        The cache folder.
+    entries
+        Compiled functions: serialised with embedded binaries (``.casadi``) and shared
+        libraries (``.so``).
+    size_bytes
+        Their total size [bytes].
+    max_bytes
+        The size bound [bytes] (:func:`max_cache_bytes`).
+    leftovers
+        Temporary build folders (a build in progress, or one killed before it ended).
+    """
+
+    folder: Path
+    entries: tuple[Path, ...]
+    size_bytes: int
+    max_bytes: int
+    leftovers: tuple[Path, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (sizes in bytes)."""
+        by_kind = {s: sum(1 for e in self.entries if e.suffix == s) for s in _ENTRY_SUFFIXES}
+        return {
+            "folder": str(self.folder),
+            "entries": len(self.entries),
+            "by_kind": by_kind,
+            "size_bytes": self.size_bytes,
+            "max_bytes": self.max_bytes,
+            "leftovers": len(self.leftovers),
+        }
+
+
+def _entries(folder: Path) -> list[Path]:
+    if not folder.is_dir():
+        return []
+    return [p for p in folder.iterdir() if p.is_file() and p.suffix in _ENTRY_SUFFIXES]
+
+
+def _size(path: Path) -> int:
+    try:
+        return path.stat().st_size
+    except OSError:  # removed meanwhile by a concurrent run
+        return 0
+
+
+def cache_info() -> CacheInfo:
+    """What the cache folder (:func:`cache_dir`) holds; nothing is created or changed."""
+    folder = cache_dir()
+    entries = sorted(_entries(folder))
+    leftovers = (
+        sorted(p for p in folder.iterdir() if p.is_dir() and p.name.startswith("tmp"))
+        if folder.is_dir()
+        else []
+    )
+    return CacheInfo(
+        folder,
+        tuple(entries),
+        sum(_size(e) for e in entries),
+        max_cache_bytes(),
+        tuple(leftovers),
+    )
+
+
+def clear_cache() -> CacheInfo:
+    """Remove every entry and leftover build folder; returns what was there."""
+    info = cache_info()
+    for entry in info.entries:
+        entry.unlink(missing_ok=True)
+    for leftover in info.leftovers:
+        shutil.rmtree(leftover, ignore_errors=True)
+    _LOADED.clear()
+    return info
+
+
+def enforce_size_bound(keep: Path | None = None) -> list[Path]:
+    """Remove the oldest entries until the folder is within :func:`max_cache_bytes`.
+
+    Parameters
+    ----------
+    keep
+        An entry never removed (the one just written, which the caller is loading).
+
+    Returns
+    -------
+    list[Path]
+        The entries removed, oldest first.
+    """
+    bound = max_cache_bytes()
+    entries = [(p, p.stat()) for p in _entries(cache_dir()) if p.exists()]
+    total = sum(st.st_size for _, st in entries)
+    removed: list[Path] = []
+    for path, st in sorted(entries, key=lambda e: (e[1].st_mtime, e[0].name)):
+        if total <= bound:
+            break
+        if keep is not None and path == keep:
+            continue
+        path.unlink(missing_ok=True)
+        total -= st.st_size
+        removed.append(path)
+    return removed
 
 
 def compiler_available() -> bool:
@@ -147,6 +297,7 @@ def cached_jit_function(
         staging = Path(tmp) / path.name
         compiled.save(str(staging))
         staging.replace(path)  # atomic: parallel runs never read a half-written file
+    enforce_size_bound(keep=path)
     return compiled, time.perf_counter() - t0
 
 
@@ -314,6 +465,7 @@ def shared_library_function(fn: ca.Function, *, flags: tuple[str, ...] = ("-O1",
         _announce(fn.name())
         try:
             _build_library(fn, lib, flags)
+            enforce_size_bound(keep=lib)
         except (OSError, subprocess.CalledProcessError, RuntimeError):
             check_interrupt()  # the compiler died of a Ctrl-C: stop, do not fall back
             return fn

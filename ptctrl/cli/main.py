@@ -22,7 +22,19 @@ import sys
 from collections.abc import Sequence
 
 import ptctrl
-from ptctrl.cli import closed_loop, demo, engine, export, params, report, simulate, study, sweep, tc
+from ptctrl.cli import (
+    cache,
+    closed_loop,
+    demo,
+    engine,
+    export,
+    params,
+    report,
+    simulate,
+    study,
+    sweep,
+    tc,
+)
 from ptctrl.cli.parser import CommandParser
 from ptctrl.cli.quiet import casadi_warnings_filtered, solver_failure
 from ptctrl.errors import PtctrlError
@@ -31,7 +43,7 @@ from ptctrl.progress import interruptible, set_quiet
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: Command modules, each exposing ``register(subparsers)``.
-COMMANDS = (demo, params, simulate, study, tc, report, sweep, export, engine, closed_loop)
+COMMANDS = (demo, params, simulate, study, tc, report, sweep, export, engine, closed_loop, cache)
 
 EPILOG = """\
 exit codes:

@@ -11,6 +11,7 @@ drive cycles, studies, reports, FMU builds) are marked slow.
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import sys
@@ -25,7 +26,7 @@ from ptctrl.plant.parameters import packaged_parameter_file
 #: Examples of these commands take a second or two: default selection. The others
 #: (closed cycles and converter characteristics, 4-8 s each; drive cycles, studies,
 #: reports, sweeps, FMU builds: minutes) are marked slow.
-FAST = ("ptctrl params ", "ptctrl study list", "ptctrl engine equilibrium ")
+FAST = ("ptctrl params ", "ptctrl study list", "ptctrl engine equilibrium ", "ptctrl cache ")
 
 
 def _parsers(parser: argparse.ArgumentParser) -> Iterator[argparse.ArgumentParser]:
@@ -106,8 +107,11 @@ def test_help_example_runs_outside_the_checkout(command, tmp_path, request):
     if "--scheduler" in line:
         line = line.replace("tcp://10.0.0.5:8786", request.getfixturevalue("dask_scheduler"))
     line = f"'{sys.executable}' -m ptctrl {line[len('ptctrl ') :]}"
+    env = dict(os.environ)
+    if command.startswith("ptctrl cache "):  # never clear the cache the other tests share
+        env["PTCTRL_CACHE_DIR"] = str(tmp_path / "cache")
     done = subprocess.run(
-        line, shell=True, cwd=tmp_path, capture_output=True, text=True, check=False
+        line, shell=True, cwd=tmp_path, capture_output=True, text=True, check=False, env=env
     )
     assert done.returncode == 0, f"{command}\n{done.stderr[-2000:]}"
     assert "Traceback" not in done.stderr

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import casadi as ca
@@ -9,6 +13,7 @@ import numpy as np
 import pytest
 
 from ptctrl import cache
+from ptctrl.errors import PtctrlError
 
 pytestmark = pytest.mark.skipif(not cache.compiler_available(), reason="no C compiler")
 
@@ -51,3 +56,95 @@ def test_a_shared_library_is_built_once(folder: Path) -> None:
     assert cache.shared_library_function(fn) is ext
     v = np.array([0.1, 1.0, -2.0])
     assert np.allclose(np.array(ext(v)), np.array(fn(v)), rtol=1e-15)
+
+
+def test_the_oldest_entries_go_when_the_folder_passes_its_bound(
+    folder: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    folder.mkdir(parents=True)
+    for k, name in enumerate(("a-1.casadi", "b-2.so", "c-3.casadi")):
+        path = folder / name
+        path.write_bytes(b"\0" * 400_000)
+        os.utime(path, (1000.0 + k, 1000.0 + k))  # written in this order
+    monkeypatch.setenv("PTCTRL_CACHE_MAX_MB", "0.9")  # room for two of the three
+    removed = cache.enforce_size_bound(keep=folder / "a-1.casadi")
+    assert [p.name for p in removed] == ["b-2.so"]  # the oldest but the one kept
+    assert _entries(folder) == ["a-1.casadi", "c-3.casadi"]
+    info = cache.cache_info()
+    assert (info.size_bytes, info.max_bytes, len(info.entries)) == (800_000, 900_000, 2)
+
+
+def test_a_compile_keeps_the_folder_within_its_bound(
+    folder: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    folder.mkdir(parents=True)
+    old = folder / "old-0.so"
+    old.write_bytes(b"\0" * 50_000)
+    os.utime(old, (1000.0, 1000.0))
+    x = ca.SX.sym("x", 2)
+    fn = ca.Function("h3_cache_bound", [x], [ca.cos(x)])
+    monkeypatch.setenv("PTCTRL_CACHE_MAX_MB", "0.05")  # 50 kB: the new entry alone
+    cache.jit_function(fn)
+    names = _entries(folder)
+    assert "old-0.so" not in names
+    assert len(names) == 1
+    assert names[0].startswith("h3_cache_bound")
+
+
+@pytest.mark.parametrize("value", ["abc", "0", "-5", "inf"])
+def test_a_bad_bound_is_named(value: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PTCTRL_CACHE_MAX_MB", value)
+    with pytest.raises(PtctrlError, match="PTCTRL_CACHE_MAX_MB"):
+        cache.max_cache_bytes()
+
+
+def test_cache_info_and_clear_on_the_command_line(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ptctrl.cli.main import main
+
+    x = ca.SX.sym("x")
+    cache.shared_library_function(ca.Function("h3_cache_cli", [x], [x * x]))
+    assert main(["cache", "info", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["entries"] == 1
+    assert info["by_kind"][".so"] == 1
+    assert info["size_bytes"] == sum(p.stat().st_size for p in folder.iterdir())
+    assert main(["cache", "clear"]) == 0
+    assert "removed 1 entries" in capsys.readouterr().out
+    assert _entries(folder) == []
+
+
+def _listing(folder: Path) -> dict[str, tuple[int, int]]:
+    """Every file under the folder with its size and modification time [ns]."""
+    return {
+        str(p.relative_to(folder)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in folder.rglob("*")
+    }
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["simulate", "--cycle", "udds", "--duration", "5"],
+        ["closed-loop", "--cycle", "udds", "--duration", "5", "--controller", "throttle-mpc"],
+    ],
+    ids=["simulate", "closed-loop"],
+)
+def test_a_warm_run_writes_nothing_and_compiles_nothing(
+    command: list[str], folder: Path, tmp_path: Path
+) -> None:
+    """The second of two identical runs leaves the cache's listing (names, sizes, times)
+    as the first left it and announces no compile."""
+    env = {**os.environ, "PTCTRL_CACHE_DIR": str(folder)}
+    argv = [sys.executable, "-m", "ptctrl", *command]
+    if command[0] == "simulate":
+        argv += ["--out", str(tmp_path / "out")]
+    first = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    before = _listing(folder)
+    assert before  # the first run compiled into this folder
+    second = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stderr
+    assert "compiling" not in second.stderr
+    assert _listing(folder) == before
