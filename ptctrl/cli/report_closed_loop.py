@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ptctrl.cli.common import (
     add_parameter_options,
@@ -23,9 +24,13 @@ examples:
   ptctrl report closed-loop --out out/closed-loop
   ptctrl report closed-loop --cycle wltc --start 0 --duration 300 --controllers baseline \\
       throttle-mpc --out /tmp/cl
+  ptctrl study run control-robustness --out out/robustness
+  ptctrl report closed-loop --controllers thesis production --robustness out/robustness \\
+      --out out/closed-loop
 
-The folder gets index.html (KPI table, speed/gear/throttle/engine-speed traces, histogram of
-controller step times) and kpis.json.
+The folder gets index.html (KPI table, drivability violations by kind, speed/gear/throttle/
+engine-speed traces, histogram of controller step times; with --robustness, the study's
+tables and figures) and kpis.json.
 """
 
 
@@ -47,16 +52,25 @@ def register_closed_loop(sub: argparse._SubParsersAction) -> None:
         default=["baseline", "throttle-mpc"],
         help="controller names (see 'ptctrl closed-loop --help')",
     )
+    parser.add_argument(
+        "--robustness",
+        type=Path,
+        metavar="DIR",
+        help="add the tables and figures of a control-robustness study written to DIR "
+        "('ptctrl study run control-robustness --out DIR')",
+    )
     parser.add_argument("--out", type=output_folder, required=True, help="output folder")
     add_parameter_options(parser)
     parser.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ptctrl.controllers.drivability import DrivabilityConstraints
     from ptctrl.cycles import load_cycle
-    from ptctrl.evaluation.registry import CONTROLLERS, ControllerContext, make_controller
-    from ptctrl.powertrain import build_powertrain, default_parameters, run_cycle
+    from ptctrl.evaluation.registry import CONTROLLERS
+    from ptctrl.evaluation.runner import run_closed_loop
     from ptctrl.reports.closed_loop_report import write_closed_loop_report
+    from ptctrl.study.control_robustness import RobustnessResult
 
     unknown = [name for name in args.controllers if name not in CONTROLLERS]
     if unknown:
@@ -64,16 +78,21 @@ def _run(args: argparse.Namespace) -> int:
             f"--controllers: unknown controller {', '.join(map(repr, unknown))}; known: "
             f"{', '.join(sorted(CONTROLLERS))}"
         )
+    # read before the runs: a wrong folder fails at once, not after minutes of simulation
+    robustness = RobustnessResult.load(args.robustness) if args.robustness else None
     # the default duration ends at the end of a shorter cycle; a given one must fit
     duration = DEFAULT_DURATION if args.duration is None else args.duration
     cycle = cycle_segment(load_cycle(args.cycle), args.start, duration, clip=args.duration is None)
-    params = default_parameters(overrides=parameter_overrides(args))
-    plant = build_powertrain()
+    params = parameter_overrides(args)
     runs = {}
     for name in args.controllers:
-        controller = make_controller(name, ControllerContext(cycle=cycle, params=params, dt=0.1))
         print(f"{name} on {cycle.name} ...", flush=True)
-        runs[name] = run_cycle(cycle, params=params, plant=plant, controller=controller, dt=0.1)
-    path = write_closed_loop_report(runs, args.out)
+        runs[name] = run_closed_loop(name, cycle, params=params, dt=0.1)
+    path = write_closed_loop_report(
+        runs,
+        args.out,
+        constraints=DrivabilityConstraints.from_parameters(params),
+        robustness=robustness,
+    )
     print(f"wrote {path}")
     return 0

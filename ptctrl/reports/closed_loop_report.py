@@ -1,8 +1,12 @@
-"""Closed-loop report: KPI table, trajectories, input chatter and step-time histogram.
+"""Closed-loop report: KPI table, drivability, trajectories, input chatter and step times.
 
 :func:`write_closed_loop_report` writes ``index.html`` (self-contained) and ``kpis.json``
-(every KPI of the table, the step-time percentiles the page shows and the throttle spikes
-it lists) for runs of several controllers on one cycle.
+(every KPI of the table, the step-time percentiles the page shows, the drivability
+violations by kind with their times and the throttle spikes it lists) for runs of several
+controllers on one cycle; given a robustness result (the ``control-robustness`` study,
+:class:`RobustnessView`) it adds the study's tables and figures.
+:func:`write_robustness_report` writes the robustness section alone (the study's own
+``index.html``).
 """
 
 from __future__ import annotations
@@ -10,22 +14,58 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any, Protocol
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from ptctrl.powertrain.runs import CycleRun
+from ptctrl.controllers.drivability import (
+    VIOLATION_KINDS,
+    DrivabilityConstraints,
+    DrivabilityReport,
+    check_drivability,
+)
 from ptctrl.reports.html import HtmlPage
 from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
 __all__ = [
     "SPIKE_STEP",
+    "ClosedLoopRunLike",
+    "RobustnessView",
+    "add_robustness_section",
+    "drivability_rows",
     "input_spikes",
     "spike_clusters",
     "step_time_percentiles_ms",
     "write_closed_loop_report",
+    "write_robustness_report",
 ]
+
+
+class ClosedLoopRunLike(Protocol):
+    """A run the report shows: :class:`~ptctrl.evaluation.runner.ClosedLoopRun` or
+    :class:`~ptctrl.powertrain.runs.CycleRun` (its cycle, closed-loop result and KPIs)."""
+
+    @property
+    def cycle(self) -> Any: ...
+    @property
+    def run(self) -> Any: ...
+    @property
+    def kpis(self) -> Any: ...
+
+
+class RobustnessView(Protocol):
+    """What the report shows of a robustness study
+    (:class:`ptctrl.study.control_robustness.RobustnessResult`)."""
+
+    @property
+    def quick(self) -> bool: ...
+    def findings(self) -> list[str]: ...
+    def table(self) -> tuple[list[str], list[list[object]]]: ...
+    def violation_table(self) -> tuple[list[str], list[list[object]]]: ...
+    def figures(self) -> list[tuple[Figure, str]]: ...
+
 
 _KPI_ROWS = (
     ("fuel_l_per_100km", "fuel [L/100 km]"),
@@ -81,7 +121,7 @@ def spike_clusters(
     return [(g[0], g[-1], len(g)) for g in groups]
 
 
-def step_time_percentiles_ms(run: CycleRun) -> dict[str, float]:
+def step_time_percentiles_ms(run: ClosedLoopRunLike) -> dict[str, float]:
     """``{"step_ms_p50", "step_ms_p95", "step_ms_p99", "step_ms_max"}`` of the controller's
     step calls [ms]."""
     ms = np.asarray(run.run.step_time_s, float) * 1e3
@@ -90,12 +130,12 @@ def step_time_percentiles_ms(run: CycleRun) -> dict[str, float]:
     return out
 
 
-def _spikes(run: CycleRun) -> np.ndarray:
+def _spikes(run: ClosedLoopRunLike) -> np.ndarray:
     res = run.run.result
     return input_spikes(res.t, res["engine.throttle"])
 
 
-def _comparison_figure(runs: Mapping[str, CycleRun]) -> Figure:
+def _comparison_figure(runs: Mapping[str, ClosedLoopRunLike]) -> Figure:
     fig, ax = plt.subplots(4, 1, sharex=True, figsize=(9, 9.4))
     first = next(iter(runs.values()))
     ax[0].plot(first.cycle.time, first.cycle.speed_kmh, "k--", lw=1, label="cycle")
@@ -130,7 +170,7 @@ def _comparison_figure(runs: Mapping[str, CycleRun]) -> Figure:
     return fig
 
 
-def _solve_time_figure(runs: Mapping[str, CycleRun]) -> Figure:
+def _solve_time_figure(runs: Mapping[str, ClosedLoopRunLike]) -> Figure:
     """Histogram on a logarithmic time axis: the baseline's microseconds and the MPC's
     milliseconds are decades apart, and one slow sample must not squash the bars."""
     fig, ax = plt.subplots(figsize=(7, 3.4))
@@ -151,7 +191,7 @@ def _solve_time_figure(runs: Mapping[str, CycleRun]) -> Figure:
     return fig
 
 
-def _histogram_caption(runs: Mapping[str, CycleRun]) -> str:
+def _histogram_caption(runs: Mapping[str, ClosedLoopRunLike]) -> str:
     parts = []
     for name, run in runs.items():
         s = np.asarray(run.run.step_time_s, float)
@@ -170,7 +210,7 @@ def _histogram_caption(runs: Mapping[str, CycleRun]) -> str:
     )
 
 
-def _chatter_text(runs: Mapping[str, CycleRun]) -> list[str]:
+def _chatter_text(runs: Mapping[str, ClosedLoopRunLike]) -> list[str]:
     """One paragraph per controller: throttle total variation and where it spikes."""
     out = []
     tv = {n: r.kpis.throttle_tv_per_s for n, r in runs.items()}
@@ -202,8 +242,104 @@ def _chatter_text(runs: Mapping[str, CycleRun]) -> list[str]:
     return out
 
 
+def drivability_rows(reports: Mapping[str, DrivabilityReport]) -> list[list[object]]:
+    """Rows of the drivability table: one per violation kind (and the total), one column
+    per controller of ``reports`` (in its order)."""
+    names = list(reports)
+    rows: list[list[object]] = [
+        [kind, *[int(reports[n].counts.get(kind, 0)) for n in names]] for kind in VIOLATION_KINDS
+    ]
+    rows.append(["total", *[reports[n].total for n in names]])
+    return rows
+
+
+#: What each kind of violation is, for the report's note.
+_KIND_TEXT = {
+    "lugging": "converter locked below the gear's least engine speed",
+    "upshift_speed": "an upshift ending below the least engine speed",
+    "downshift_speed": "a downshift ending above the largest engine speed",
+    "dwell": "a shift within the dwell of the previous one",
+    "reversal": "a shift undoing the previous one within the dwell (hunting)",
+    "shift_rate": "more shifts in the window than allowed",
+    "lockup_gear": "lock-up clutch closed in neutral or during a shift",
+    "lockup_engagement": "an engagement closing the slip faster than the slip control",
+}
+
+
+def _constraints_text(c: DrivabilityConstraints) -> str:
+    locked = ", ".join(f"{rad_s_to_rpm(w):.0f}" for w in c.w_locked_min)
+    return (
+        f"Constraint set: locked-converter engine speed ≥ {locked} rpm in gears 1–4; engine "
+        f"speed ≥ {rad_s_to_rpm(c.w_upshift_min):.0f} rpm after an upshift and ≤ "
+        f"{rad_s_to_rpm(c.w_downshift_max):.0f} rpm after a downshift; ≥ {c.min_dwell_s:g} s "
+        f"between shifts; ≤ {c.max_shifts_per_window} shifts in {c.shift_rate_window_s:g} s; "
+        f"lock-up only in an engaged gear, the slip closing at ≤ {c.lockup_slip_rate_max:g} "
+        "rad/s². Kinds: " + "; ".join(f"{k}: {v}" for k, v in _KIND_TEXT.items()) + ". A "
+        "reversal is also a dwell violation and counts in both."
+    )
+
+
+def _violation_times_text(reports: Mapping[str, DrivabilityReport], most: int = 8) -> list[str]:
+    out = []
+    for name, rep in reports.items():
+        if rep.ok:
+            out.append(f"{name}: no violation.")
+            continue
+        parts = []
+        for kind in VIOLATION_KINDS:
+            times = rep.times.get(kind, ())
+            if times:
+                shown = ", ".join(f"{t:.1f}" for t in times[:most])
+                more = f" and {len(times) - most} more" if len(times) > most else ""
+                parts.append(f"{kind} at {shown}{more} s")
+        out.append(f"{name}: " + "; ".join(parts) + ".")
+    return out
+
+
+def add_robustness_section(page: HtmlPage, result: RobustnessView) -> None:
+    """The robustness study on ``page``: its findings, the run table, the violations by
+    kind per controller and its figures."""
+    page.heading("Robustness suite (control-robustness study)")
+    for line in result.findings():
+        page.paragraph(line)
+    page.paragraph(
+        "Fuel vs production [%] = 100·(fuel / fuel of production on the same case − 1); "
+        "fuel vs thesis [%] likewise against the thesis baseline. Distance error: driven "
+        "over the trace's distance − 1. Overlap: share of the samples with throttle and "
+        "brake both applied. CPU/step: process time of the controller's step call.",
+        note=True,
+    )
+    header, rows = result.violation_table()
+    page.table(header, rows)
+    header, rows = result.table()
+    page.table(header, rows)
+    for fig, caption in result.figures():
+        page.figure(fig, caption)
+        plt.close(fig)
+
+
+def write_robustness_report(result: RobustnessView, out_dir: Path) -> Path:
+    """Write ``out_dir/index.html``: the robustness section alone (the study's page)."""
+    title = "Control robustness" + (" (quick suite)" if result.quick else "")
+    page = HtmlPage(title)
+    page.paragraph(
+        "Every controller on the standard cycles and on cases off them (an impossible "
+        "trace, grades, vehicle masses, mid-cycle starts), on the mean-value plant. "
+        "robustness.csv has every column; robustness.json is read back by "
+        "'ptctrl report closed-loop --robustness DIR'."
+    )
+    page.link("robustness.csv", "robustness.csv: every run, every column")
+    add_robustness_section(page, result)
+    return page.write(Path(out_dir) / "index.html")
+
+
 def write_closed_loop_report(
-    runs: Mapping[str, CycleRun], out_dir: Path, *, index: str | None = None
+    runs: Mapping[str, ClosedLoopRunLike],
+    out_dir: Path,
+    *,
+    index: str | None = None,
+    constraints: DrivabilityConstraints | None = None,
+    robustness: RobustnessView | None = None,
 ) -> Path:
     """Write ``out_dir/index.html`` and ``out_dir/kpis.json`` comparing controller runs.
 
@@ -215,6 +351,12 @@ def write_closed_loop_report(
         Output folder (created).
     index
         Link back to a parent page (relative to ``out_dir``), e.g. the demo's index.
+    constraints
+        Drivability constraint set the runs are checked against (default: the shipped
+        one, :meth:`DrivabilityConstraints.default`).
+    robustness
+        A robustness study's result to add (tables and figures), e.g.
+        :meth:`ptctrl.study.control_robustness.RobustnessResult.load`.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -222,6 +364,8 @@ def write_closed_loop_report(
     cycle = next(iter(runs.values())).cycle
     timing = {n: step_time_percentiles_ms(runs[n]) for n in names}
     spikes = {n: _spikes(runs[n]) for n in names}
+    constraints = constraints or DrivabilityConstraints.default()
+    drivability = {n: check_drivability(runs[n].run, constraints) for n in names}
     (out_dir / "kpis.json").write_text(
         json.dumps(
             {
@@ -230,6 +374,7 @@ def write_closed_loop_report(
                 | {
                     "throttle_spikes": int(spikes[n].size),
                     "throttle_spike_times_s": [float(x) for x in spikes[n]],
+                    "drivability": drivability[n].to_dict(),
                 }
                 for n in names
             },
@@ -264,6 +409,15 @@ def write_closed_loop_report(
         f"than {100 * SPIKE_STEP:g} % of full pedal and the next sample undoes it.",
         note=True,
     )
+    page.heading("Drivability")
+    page.paragraph(
+        "Violations of the drivability constraint set by kind (check_drivability on the "
+        "recorded run; 0 everywhere: the controller kept every constraint)."
+    )
+    page.table(["violations", *names], drivability_rows(drivability), quantities="rows")
+    for text in _violation_times_text(drivability):
+        page.paragraph(text)
+    page.paragraph(_constraints_text(constraints), note=True)
     page.heading("Trajectories")
     fig = _comparison_figure(runs)
     page.figure(fig, "vehicle speed against the cycle, gear, throttle and engine speed")
@@ -275,4 +429,6 @@ def write_closed_loop_report(
     fig = _solve_time_figure(runs)
     page.figure(fig, _histogram_caption(runs))
     plt.close(fig)
+    if robustness is not None:
+        add_robustness_section(page, robustness)
     return page.write(out_dir / "index.html")

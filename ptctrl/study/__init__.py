@@ -26,6 +26,7 @@ __all__ = [
 
 def _catalogue() -> tuple[Study, ...]:
     from ptctrl.study import (
+        control_robustness,
         driveline_modes,
         engine_braking,
         engine_dyno,
@@ -55,6 +56,7 @@ def _catalogue() -> tuple[Study, ...]:
         engine_sensitivity.STUDY,
         multi_cycle_spark.STUDY,
         mpc_cycles.STUDY,
+        control_robustness.STUDY,
     )
 
 
