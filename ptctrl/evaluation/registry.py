@@ -122,13 +122,14 @@ def throttle_mpc(ctx: ControllerContext) -> Controller:
 
 
 def _shift_mpc(ctx: ControllerContext, *, replay_dp: bool) -> Controller:
+    from ptctrl.controllers.shift_guard import ShiftGuard
     from ptctrl.mpc.dp import DpSettings, optimal_gears
     from ptctrl.mpc.problem import MpcProblem
     from ptctrl.mpc.quasi_static import cached_model
     from ptctrl.mpc.shift_mpc import WEIGHTS, ShiftMpc, ShiftMpcSettings
 
     opts = dict(ctx.options)
-    keys = ("gear_method", "throttle", "horizon_s", "max_shifts", "min_dwell_s")
+    keys = ("gear_method", "throttle", "horizon_s", "max_shifts")
     settings = ShiftMpcSettings(
         **{k: opts[k] for k in keys if k in opts},
         costs=DpSettings(**dict(opts.get("costs", {}))),
@@ -140,7 +141,13 @@ def _shift_mpc(ctx: ControllerContext, *, replay_dp: bool) -> Controller:
     problem = problem.with_weights(**{**WEIGHTS, **dict(opts.get("weights", {}))})
     model = cached_model(ctx.params, torque_reserve=settings.costs.torque_reserve)
     replay = (
-        optimal_gears(ctx.cycle, model=model, settings=settings.costs, grade=ctx.grade)
+        optimal_gears(
+            ctx.cycle,
+            model=model,
+            settings=settings.costs,
+            grade=ctx.grade,
+            initial_gear=ctx.initial_gear,
+        )
         if replay_dp
         else None
     )
@@ -152,16 +159,21 @@ def _shift_mpc(ctx: ControllerContext, *, replay_dp: bool) -> Controller:
         grade=ctx.grade,
         model=model,
         replay=replay,
+        guard=ShiftGuard.from_parameters(ctx.params, ctx.constraints),
+        initial_gear=ctx.initial_gear,
     )
 
 
 def shift_mpc(ctx: ControllerContext) -> Controller:
     """A :class:`~ptctrl.mpc.shift_mpc.ShiftMpc` on ``ctx``.
 
-    Options: ``gear_method``, ``throttle``, ``horizon_s``, ``max_shifts``, ``min_dwell_s``
+    Options: ``gear_method``, ``throttle``, ``horizon_s``, ``max_shifts``
     (see :class:`~ptctrl.mpc.shift_mpc.ShiftMpcSettings`), ``costs`` (dict of
     :class:`~ptctrl.mpc.dp.DpSettings` fields), ``solver``, ``horizon``, ``max_iter`` and
     ``weights`` of the throttle-MPC problem (over :data:`~ptctrl.mpc.shift_mpc.WEIGHTS`).
+    The dwell, the engine-speed limits and the lock-up floors are those of
+    ``ctx.constraints`` (the ``drivability.`` parameters), enforced by its
+    :class:`~ptctrl.controllers.shift_guard.ShiftGuard`.
     """
     return _shift_mpc(ctx, replay_dp=False)
 
@@ -182,13 +194,20 @@ def dp(ctx: ControllerContext) -> Controller:
     Options: ``settings`` (dict of :class:`~ptctrl.mpc.dp.DpSettings` fields), ``lead_s``.
     """
     from ptctrl.controllers.lockup import LockupCommand
+    from ptctrl.controllers.shift_guard import ShiftGuard
     from ptctrl.mpc.dp import DpController, DpSettings, optimal_gears, road_load
     from ptctrl.mpc.quasi_static import cached_model
 
     opts = dict(ctx.options)
     settings = DpSettings(**dict(opts.get("settings", {})))
     model = cached_model(ctx.params, torque_reserve=settings.torque_reserve)
-    plan = optimal_gears(ctx.cycle, model=model, settings=settings, grade=ctx.grade)
+    plan = optimal_gears(
+        ctx.cycle,
+        model=model,
+        settings=settings,
+        grade=ctx.grade,
+        initial_gear=ctx.initial_gear,
+    )
     mass, road = road_load(ctx.params)
     return DpController(
         plan,
@@ -197,6 +216,8 @@ def dp(ctx: ControllerContext) -> Controller:
         road,
         lockup=LockupCommand(converter=model.converter),
         lead_s=float(opts.get("lead_s", 0.0)),
+        guard=ShiftGuard.from_parameters(ctx.params, ctx.constraints),
+        initial_gear=ctx.initial_gear,
     )
 
 

@@ -8,8 +8,22 @@ torque is out of bounds) and, the throttle being whatever the quasi-static point
 the throttle is not a decision left to optimise. Switching costs a fuel-equivalent
 penalty per shift, per lock-up engagement or release, and a jerk proxy per rad/s of
 turbine-speed change at a shift (the inertia torque of the shift is proportional to it).
-A shift lands with the converter open (the lock-up re-engages a step later at the
-earliest), as in the baseline. The Bellman recursion
+The drivability constraint set (:class:`~ptctrl.controllers.drivability.DrivabilityConstraints`,
+the one the run-time :class:`~ptctrl.controllers.shift_guard.ShiftGuard` enforces) bounds
+both: a locked state below the gear's least locked engine speed is infeasible (the
+quasi-static model), an upshift that lands the turbine below ``w_upshift_min`` or a
+downshift above ``w_downshift_max`` is forbidden, and no shift follows another within
+``min_dwell_s`` (steps of ``dt`` at least the dwell apart need no extra state; shorter
+steps carry the steps since the last shift). A shift lands with the converter open (the
+lock-up re-engages a step later at the earliest), as in the baseline.
+
+A trace may ask more than the car can give (a launch beyond its acceleration, a steep
+grade). Such a stage has no feasible state; rather than having no solution, it is
+**saturated** (:func:`stage_costs`): every state whose only fault is the car's limit costs
+its full-load fuel plus :data:`SATURATION_PENALTY_G` and a cost per unit of shortfall
+(relative torque and speed excess), so the recursion picks the state with the most
+tractive effort — a low gear, converter open — and the stage is marked infeasible
+(:attr:`DpResult.infeasible`). The Bellman recursion
 
 ``V_k(s⁻) = min_s [ c_switch(s⁻, s) + c_fuel,k(s) + V_{k+1}(s) ]``,  ``V_K ≡ 0``
 
@@ -34,11 +48,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ptctrl.controllers import Driver, DriverGains, EngineCalibration
+from ptctrl.controllers.drivability import DrivabilityConstraints
 from ptctrl.controllers.lockup import LockupCommand
+from ptctrl.controllers.shift_guard import ShiftGuard
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import PtctrlError
-from ptctrl.mpc.quasi_static import N_GEARS, QuasiStaticPowertrain
+from ptctrl.mpc.quasi_static import N_GEARS, OperatingPoints, QuasiStaticPowertrain
 from ptctrl.plant.driveline import RoadLoad
+from ptctrl.powertrain import default_parameters
 from ptctrl.sim.closed_loop import Action
 
 if TYPE_CHECKING:
@@ -46,6 +63,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "N_STATES",
+    "SATURATION_PENALTY_G",
+    "SHORTFALL_WEIGHT_G",
     "DpController",
     "DpResult",
     "DpSettings",
@@ -53,12 +72,21 @@ __all__ = [
     "optimal_gears",
     "road_load",
     "sequence_fuel",
+    "stage_costs",
     "state_index",
     "transition_costs",
 ]
 
 #: States of the recursion: (gear 1…4) × (lock-up open, engaged).
 N_STATES = 2 * N_GEARS
+
+#: Cost of a saturated (infeasible) stage [g]: far above any stage's fuel and any sum of
+#: switching penalties, so that a feasible state always wins where one exists.
+SATURATION_PENALTY_G = 1.0e4
+
+#: Cost per unit of shortfall of a saturated stage [g] (a 10 % torque excess costs 100 g
+#: more than the state that the car can nearly give).
+SHORTFALL_WEIGHT_G = 1.0e3
 
 
 def state_index(gear: np.ndarray | int, locked: np.ndarray | bool) -> np.ndarray:
@@ -108,11 +136,17 @@ class DpSettings:
         return asdict(self)
 
 
-def transition_costs(settings: DpSettings, turbine_speeds: np.ndarray) -> np.ndarray:
+def transition_costs(
+    settings: DpSettings,
+    turbine_speeds: np.ndarray,
+    constraints: DrivabilityConstraints | None = None,
+) -> np.ndarray:
     """Switching costs ``(K, 8, 8)`` [g] from state ``s⁻`` (row) to ``s`` (column).
 
     Forbidden switches (a shift that lands locked, lock-up outside ``lockup_gears``,
-    gear steps above ``max_gear_step``) cost ``inf``.
+    gear steps above ``max_gear_step``, and by ``constraints`` an upshift landing the
+    turbine below ``w_upshift_min`` or a downshift landing it above ``w_downshift_max``)
+    cost ``inf``. Staying in the gear is never forbidden, so a sequence always exists.
 
     Parameters
     ----------
@@ -120,7 +154,11 @@ def transition_costs(settings: DpSettings, turbine_speeds: np.ndarray) -> np.nda
         :class:`DpSettings`.
     turbine_speeds
         ``(K, 4)`` turbine speed [rad/s] of each gear at the start of each step.
+    constraints
+        Drivability constraint set (default:
+        :meth:`~ptctrl.controllers.drivability.DrivabilityConstraints.default`).
     """
+    c = constraints or DrivabilityConstraints.default()
     w = np.asarray(turbine_speeds, float)
     s = np.arange(N_STATES)
     g, lk = _gear_of(s), _locked_of(s)
@@ -132,8 +170,71 @@ def transition_costs(settings: DpSettings, turbine_speeds: np.ndarray) -> np.nda
     forbidden = (shift & lk[None, :]) | (np.abs(g_from - g_to) > settings.max_gear_step)
     forbidden |= lk[None, :] & ~np.isin(g_to, settings.lockup_gears)
     base = np.where(forbidden, np.inf, base)
-    dw = np.abs(w[:, g_from - 1] - w[:, g_to - 1])  # (K, 8, 8)
-    return base[None] + settings.jerk_weight_g * dw
+    w_to = w[:, g_to - 1]  # (K, 8, 8) turbine speed the shift lands at
+    dw = np.abs(w[:, g_from - 1] - w_to)
+    speed_bad = ((g_to > g_from)[None] & (w_to < c.w_upshift_min)) | (
+        (g_to < g_from)[None] & (w_to > c.w_downshift_max)
+    )
+    return np.where(speed_bad, np.inf, base[None] + settings.jerk_weight_g * dw)
+
+
+def stage_costs(
+    model: QuasiStaticPowertrain, op: OperatingPoints, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stage costs ``(K, 8)`` [g] of a stage table, saturated where a stage asks more
+    than the car can give (module docstring).
+
+    Parameters
+    ----------
+    model
+        The quasi-static model of ``op`` (its engine map and limiter).
+    op
+        :meth:`~ptctrl.mpc.quasi_static.QuasiStaticPowertrain.stage_table` of the trace,
+        shape ``(K, 4, 2)``.
+    dt
+        Step length [s].
+
+    Returns
+    -------
+    (cost, fuel, infeasible)
+        ``(K, 8)`` each: the costs (fuel of feasible states; full-load fuel plus
+        :data:`SATURATION_PENALTY_G` plus :data:`SHORTFALL_WEIGHT_G` per unit of shortfall
+        for states beyond the car's limits; ``inf`` for states a rule excludes), the fuel
+        [g] (at full load beyond the limits) and the mask of the states beyond the limits.
+    """
+    K = op.fuel_rate.shape[0]
+    fuel = (op.fuel_rate * dt * 1e3).reshape(K, N_STATES)
+    short = op.shortfall.reshape(K, N_STATES)
+    beyond = np.isfinite(short) & (short > 0.0)
+    w = np.minimum(op.engine_speed, model.w_max).reshape(K, N_STATES)
+    full = model.engine.fuel_rate(w, op.engine_torque.reshape(K, N_STATES)) * dt * 1e3
+    saturated = full + SATURATION_PENALTY_G + SHORTFALL_WEIGHT_G * np.where(beyond, short, 0.0)
+    return np.where(beyond, saturated, fuel), np.where(beyond, full, fuel), beyond
+
+
+def dwell_steps(constraints: DrivabilityConstraints, dt: float) -> int:
+    """Least number of ``dt`` steps between two shifts that keeps ``min_dwell_s``."""
+    return max(1, int(np.ceil(constraints.min_dwell_s / dt - 1e-9)))
+
+
+def dwell_transitions(trans: np.ndarray, n_dwell: int) -> np.ndarray:
+    """``(K, S·n, S·n)`` transitions over (state, steps since the last shift, capped at
+    ``n − 1``): a shift only from the capped count, and it resets the count to 0
+    (``n = n_dwell``; ``n_dwell = 1``: ``trans`` unchanged)."""
+    if n_dwell <= 1:
+        return trans
+    K, S, _ = trans.shape
+    n = n_dwell
+    s = np.arange(S)
+    shift = (_gear_of(s)[:, None] != _gear_of(s)[None, :])[None]
+    out = np.full((K, n * S, n * S), np.inf)
+    for c in range(n):
+        rows = slice(c * S, (c + 1) * S)
+        nxt = min(c + 1, n - 1)
+        out[:, rows, nxt * S : (nxt + 1) * S] = np.where(shift, np.inf, trans)
+        if c == n - 1:
+            out[:, rows, 0:S] = np.where(shift, trans, np.inf)
+    return out
 
 
 def bellman(
@@ -160,7 +261,9 @@ def bellman(
     Raises
     ------
     PtctrlError
-        No feasible sequence.
+        No finite-cost sequence. The planners' stage costs (:func:`stage_costs`) are
+        finite for every state the car's limits alone exclude and staying in a gear is
+        never forbidden, so they never raise; a generic problem may.
     """
     stage = np.asarray(stage, float)
     K, S = stage.shape
@@ -206,6 +309,9 @@ class DpResult:
         The :class:`DpSettings` used.
     solve_time_s
         Wall time of the stage table and the recursion [s].
+    infeasible
+        ``(K,)`` steps the trace asks more than the car can give: saturated to the state
+        of least shortfall (:func:`stage_costs`; its ``fuel_g`` is at full load).
     """
 
     cycle: str
@@ -219,6 +325,12 @@ class DpResult:
     throttle: np.ndarray
     settings: DpSettings = field(default_factory=DpSettings)
     solve_time_s: float = 0.0
+    infeasible: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+    @property
+    def infeasible_time_s(self) -> float:
+        """Time of the saturated steps [s]."""
+        return float(self.settings.dt * np.count_nonzero(self.infeasible))
 
     @property
     def fuel_total_g(self) -> float:
@@ -249,6 +361,7 @@ class DpResult:
             "lockup_time_s": float(self.settings.dt * np.sum(self.lockup)),
             "time_in_gear_s": self.time_in_gear_s(),
             "solve_time_s": self.solve_time_s,
+            "infeasible_time_s": self.infeasible_time_s,
             "settings": self.settings.to_dict(),
         }
 
@@ -256,7 +369,10 @@ class DpResult:
         import pandas as pd
 
         names = ("time", "gear", "lockup", "fuel_g", "engine_speed", "engine_torque", "throttle")
-        return pd.DataFrame({n: getattr(self, n) for n in names})
+        frame = pd.DataFrame({n: getattr(self, n) for n in names})
+        if self.infeasible.size == frame.shape[0]:
+            frame["infeasible"] = self.infeasible
+        return frame
 
 
 def _trace(cycle: DriveCycle, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -273,6 +389,7 @@ def optimal_gears(
     model: QuasiStaticPowertrain | None = None,
     settings: DpSettings | None = None,
     grade: float = 0.0,
+    initial_gear: int = 1,
 ) -> DpResult:
     """The optimal gear and lock-up sequence of ``cycle`` (module docstring).
 
@@ -283,11 +400,14 @@ def optimal_gears(
     params
         Parameter overrides (used to build the model when ``model`` is not given).
     model
-        A quasi-static model (reuse its tabulated maps across cycles).
+        A quasi-static model (reuse its tabulated maps across cycles); its drivability
+        constraint set (``model.constraints``) bounds the states and the shifts.
     settings
         :class:`DpSettings`.
     grade
         Road grade [rad].
+    initial_gear
+        Gear before the first step (converter open).
     """
     settings = settings or DpSettings()
     model = model or QuasiStaticPowertrain(params, torque_reserve=settings.torque_reserve)
@@ -295,11 +415,15 @@ def optimal_gears(
     t, v = _trace(cycle, settings.dt)
     op = model.stage_table(v, settings.dt, grade)
     K = t.size - 1
-    stage = (op.fuel_rate * settings.dt * 1e3).reshape(K, N_STATES)
+    stage, fuel, beyond = stage_costs(model, op, settings.dt)
     gears = np.arange(1, N_GEARS + 1)
     w_t = model.turbine_speed(v[:-1, None], gears[None, :])
-    trans = transition_costs(settings, w_t)
-    path, cost, _ = bellman(stage, trans, int(state_index(1, False)))
+    trans = transition_costs(settings, w_t, model.constraints)
+    n_dwell = dwell_steps(model.constraints, settings.dt)
+    aug = dwell_transitions(trans, n_dwell)
+    start = int(state_index(initial_gear, False)) + (n_dwell - 1) * N_STATES
+    path, cost, _ = bellman(np.tile(stage, (1, n_dwell)), aug, start)
+    path = path % N_STATES
     idx = np.arange(K)
     g, lk = _gear_of(path), _locked_of(path)
 
@@ -311,13 +435,14 @@ def optimal_gears(
         time=t[:-1],
         gear=g,
         lockup=lk,
-        fuel_g=stage[idx, path],
+        fuel_g=fuel[idx, path],
         cost=cost,
         engine_speed=pick(op.engine_speed),
         engine_torque=pick(op.engine_torque),
         throttle=pick(op.throttle),
         settings=settings,
         solve_time_s=time.perf_counter() - t0,
+        infeasible=beyond[idx, path],
     )
 
 
@@ -343,9 +468,13 @@ class DpController:
     """Replays a :class:`DpResult` on the plant; pedals from the baseline driver.
 
     Follows the :class:`~ptctrl.sim.Controller` protocol. The decision of step ``k`` is
-    applied from ``time[k] − lead_s``. The lock-up is released ahead of a step that needs
-    it open (a shift or an open step) by its release ramp, a shift waits until the
-    clutch is open, and no engagement starts within ``shift_settle_s`` of a shift.
+    applied from ``time[k] − lead_s``. Every shift and every lock-up engagement goes
+    through the :class:`~ptctrl.controllers.shift_guard.ShiftGuard` (dwell, reversal,
+    shift rate, engine speed after the shift, lock-up only in an engaged gear above its
+    floor), so a replay the plant does not follow exactly (a delayed shift) keeps the
+    drivability constraints too. The lock-up is released ahead of a step that needs it
+    open (a shift or an open step) by its release ramp, and a shift waits until the
+    clutch is open.
 
     Parameters
     ----------
@@ -359,8 +488,12 @@ class DpController:
         Driver tuning, ECU settings, lock-up command.
     lead_s
         How early each decision is applied [s].
-    shift_settle_s
-        Least time between a shift command and a lock-up engagement [s].
+    guard
+        The run-time gate of the shifts and the lock-up (default: the shipped constraint
+        set on the default car, :meth:`ShiftGuard.from_parameters` of
+        :func:`~ptctrl.powertrain.default_parameters`).
+    initial_gear
+        Gear the plant starts in (:meth:`reset` returns to it).
     """
 
     def __init__(
@@ -374,13 +507,16 @@ class DpController:
         calibration: EngineCalibration | None = None,
         lockup: LockupCommand | None = None,
         lead_s: float = 0.0,
-        shift_settle_s: float = 0.8,
+        guard: ShiftGuard | None = None,
+        initial_gear: int = 1,
     ) -> None:
         self.plan, self.cycle = plan, cycle
         self.driver = Driver(cycle, mass, road_load, gains or DriverGains())
         self.calibration = calibration or EngineCalibration()
         self.lockup = lockup or LockupCommand()
-        self.lead_s, self.shift_settle_s = lead_s, shift_settle_s
+        self.lead_s = lead_s
+        self.guard = guard or ShiftGuard.from_parameters(default_parameters())
+        self.initial_gear = int(initial_gear)
         self.measurements: tuple[str, ...] = tuple(
             sorted({"vehicle.v", *EngineCalibration.measurements, *LockupCommand.measurements})
         )
@@ -389,7 +525,8 @@ class DpController:
     def reset(self, t0: float) -> None:
         self.driver.reset()
         self.lockup.reset()
-        self.gear, self._shift_t = 1, -1e9
+        self.guard.reset(self.initial_gear)
+        self.gear = self.initial_gear
 
     def _step_index(self, t: float) -> int:
         return int(
@@ -397,20 +534,23 @@ class DpController:
         )
 
     def step(self, t: float, y: Mapping[str, float]) -> Action:
-        throttle, brake = self.driver.pedals(t, float(y["vehicle.v"]))
+        v = float(y["vehicle.v"])
+        throttle, brake = self.driver.pedals(t, v)
         k = self._step_index(t + self.lead_s)
-        target, engage = int(self.plan.gear[k]), bool(self.plan.lockup[k])
+        request, engage = int(self.plan.gear[k]), bool(self.plan.lockup[k])
         ahead = self._step_index(t + self.lead_s + self.lockup.release_s)
-        if ahead != k and (self.plan.gear[ahead] != target or not self.plan.lockup[ahead]):
+        if ahead != k and (self.plan.gear[ahead] != request or not self.plan.lockup[ahead]):
             engage = False  # release in time for the next step
-        if target != self.gear or t - self._shift_t < self.shift_settle_s:
-            engage = False
+        target = self.guard.permit(t, v, request)
+        shifting = request != self.gear
+        engage = engage and self.guard.lockup_allowed(t, v, self.lockup.engaged, shifting)
         modes: dict[str, str] = {}
         capacity = self.lockup.command(t, engage, y, modes)
         if target != self.gear and not self.lockup.engaged:
             modes["gearbox.gear"] = str(target)
             modes["gearbox.phase"] = "slip_up" if target > self.gear else "slip_down"
-            self.gear, self._shift_t = target, t
+            self.guard.record(t, target)
+            self.gear = target
         inputs = {
             "brake.command": brake,
             **self.calibration.engine_inputs(throttle, y),

@@ -32,10 +32,14 @@ drive cycle, the model walks backwards from the road to the crank:
    throttle, so the map's fuel at idle speed and that torque is exact in steady state).
 
 An operating point is **infeasible** where the engine speed leaves ``[idle, limiter]``
-(locked converter: below ``lockup_min_speed``), or the torque exceeds the full-load torque
-less a reserve. What the reduction leaves out — manifold filling, converter and shaft
-dynamics, the inertia phase of a shift, the driver's tracking error — is measured by
-replaying a gear sequence on the nonlinear plant (:mod:`ptctrl.mpc.dp`).
+(locked converter: below the gear's least locked speed of the drivability constraint set,
+:class:`~ptctrl.controllers.drivability.DrivabilityConstraints`), or the torque exceeds the
+full-load torque less a reserve. How far a point asks beyond what the car can give — the
+relative torque excess over that limit plus the relative speed excess over the limiter —
+is its ``shortfall``: the planners saturate on it when a trace asks too much
+(:func:`ptctrl.mpc.dp.stage_costs`). What the reduction leaves out — manifold filling,
+converter and shaft dynamics, the inertia phase of a shift, the driver's tracking error —
+is measured by replaying a gear sequence on the nonlinear plant (:mod:`ptctrl.mpc.dp`).
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ptctrl.controllers import EngineCalibration
+from ptctrl.controllers.drivability import DrivabilityConstraints
 from ptctrl.errors import OperatingPointError
 from ptctrl.mpc.control_model import gear_parameters
 from ptctrl.plant.driveline import RoadLoad
@@ -359,6 +364,11 @@ class OperatingPoints:
         Torque the brake must add at the wheel [N·m] (≥ 0 means braking).
     feasible
         Engine speed within limits and torque within the full-load curve.
+    shortfall
+        How far the point asks beyond the car [1]: the engine torque's relative excess over
+        the full-load torque less the reserve plus the engine speed's relative excess over
+        the limiter (0 where both are within; ``inf`` where the point is excluded by a rule
+        rather than by the car's limits: a locked converter below the gear's floor).
     """
 
     engine_speed: np.ndarray
@@ -368,6 +378,7 @@ class OperatingPoints:
     fuel_rate: np.ndarray
     brake_torque: np.ndarray
     feasible: np.ndarray
+    shortfall: np.ndarray
 
 
 class QuasiStaticPowertrain:
@@ -384,8 +395,17 @@ class QuasiStaticPowertrain:
     torque_reserve
         Fraction of the full-load torque kept in reserve for the driver's corrections
         (points above ``(1 − reserve)·T_max`` are infeasible) [1].
+    constraints
+        Drivability constraint set (default:
+        :meth:`~ptctrl.controllers.drivability.DrivabilityConstraints.from_parameters` of
+        ``params``): its least locked-converter engine speed per gear bounds the locked
+        operating points.
+
+    Attributes
+    ----------
     lockup_min_speed
-        Least engine speed with the lock-up clutch engaged [rad/s] (default: idle).
+        ``(4,)`` least engine speed with the lock-up clutch engaged, gears 1–4 [rad/s]
+        (``constraints.w_locked_min``).
     """
 
     def __init__(
@@ -396,7 +416,7 @@ class QuasiStaticPowertrain:
         converter: ConverterMap | None = None,
         calibration: EngineCalibration | None = None,
         torque_reserve: float = 0.05,
-        lockup_min_speed: float | None = None,
+        constraints: DrivabilityConstraints | None = None,
     ) -> None:
         p = dict(default_parameters(overrides=dict(params or {})))
         self.params = p
@@ -423,7 +443,8 @@ class QuasiStaticPowertrain:
             p, "engine.dw_limit"
         )
         self.torque_reserve = float(torque_reserve)
-        self.lockup_min_speed = self.w_idle if lockup_min_speed is None else lockup_min_speed
+        self.constraints = constraints or DrivabilityConstraints.from_parameters(p)
+        self.lockup_min_speed = np.asarray(self.constraints.w_locked_min, float)
 
     # ---------------------------------------------------------------------------------
     def turbine_speed(self, v: np.ndarray, gear: np.ndarray | int) -> np.ndarray:
@@ -501,16 +522,24 @@ class QuasiStaticPowertrain:
         tau_p_open, tau_t_open = self.converter.torques(w_open, w_t)
         t_e = np.where(locked, tau_t, tau_p_open) + inertia
         t_min, t_max = eng.torque_limits(w_e)
-        t_fuel = np.maximum(t_e, t_min)
-        surplus = np.where(locked, t_fuel - t_e, np.maximum(tau_t_open - tau_t, 0.0))
+        t_fuel = np.clip(t_e, t_min, t_max)  # beyond full load: what the engine gives
+        surplus = np.where(
+            locked, np.maximum(t_fuel - t_e, 0.0), np.maximum(tau_t_open - tau_t, 0.0)
+        )
         # surplus torque at the turbine → brake torque at the wheel
         brake = np.where(
             locked | (w_open > w_req),
             surplus * ratio * self.final_ratio,
             0.0,
         )
-        w_min = np.where(locked, self.lockup_min_speed, self.w_idle * 0.999)
-        feasible = (w_e >= w_min) & (w_e <= self.w_max) & (t_e <= (1 - self.torque_reserve) * t_max)
+        w_min = np.where(locked, self.lockup_min_speed[gear - 1], self.w_idle * 0.999)
+        t_avail = (1 - self.torque_reserve) * t_max
+        excluded = w_e < w_min  # a rule (floor), not a limit of the car: never saturated
+        shortfall = np.maximum(t_e / np.maximum(t_avail, 1e-9) - 1.0, 0.0) + np.maximum(
+            w_e / self.w_max - 1.0, 0.0
+        )
+        shortfall = np.where(excluded, np.inf, shortfall)
+        feasible = shortfall == 0.0
         fuel = np.where(feasible, eng.fuel_rate(w_e, t_fuel), np.inf)
         return OperatingPoints(
             engine_speed=w_e,
@@ -520,6 +549,7 @@ class QuasiStaticPowertrain:
             fuel_rate=fuel,
             brake_torque=brake,
             feasible=feasible,
+            shortfall=shortfall,
         )
 
     def _open_speeds(

@@ -17,7 +17,10 @@ own (the gears each expects over the horizon). What they share lives here:
 - the check of a solution and the fallbacks: a failed, non-finite or out-of-bounds plan
   is replaced by the previous plan shifted by the samples since it was made, and when
   none is left by the baseline driver's pedals; both are counted in
-  :attr:`RecedingHorizon.fallbacks`.
+  :attr:`RecedingHorizon.fallbacks`;
+- clean actuation: the pedals applied are never throttle and brake together
+  (:func:`exclusive_pedals`; the optimiser may plan a little of both, the throttle to
+  hold the manifold and the brake to trim the speed, which no driver does).
 
 Every solve goes through :meth:`RecedingHorizon.solve_instance`, which first tells the
 :attr:`RecedingHorizon.observers` what is solved (benchmarks record problem instances
@@ -38,7 +41,14 @@ from ptctrl.mpc.problem import MpcProblem
 from ptctrl.mpc.solvers import MpcSolver, SolveResult, make_solver
 from ptctrl.mpc.transcription import Transcription, transcribe
 
-__all__ = ["COLD_START_SOLVES", "Plan", "RecedingHorizon", "SolveObserver", "Variant"]
+__all__ = [
+    "COLD_START_SOLVES",
+    "Plan",
+    "RecedingHorizon",
+    "SolveObserver",
+    "Variant",
+    "exclusive_pedals",
+]
 
 #: Solves in a row after a cold start: from the held input the first iterate is far from
 #: the optimum, and a real-time iteration takes a few steps to reach it.
@@ -50,6 +60,16 @@ _BOUND_TOLERANCE = 1e-6
 #: Called before every solve with ``(variant, w0, p, lam_g0)``: the variant's name and the
 #: solver's arguments (warm start, parameters, multipliers or ``None``).
 SolveObserver = Callable[[str, np.ndarray, np.ndarray, np.ndarray | None], None]
+
+
+def exclusive_pedals(throttle: float, brake: float) -> tuple[float, float]:
+    """``(throttle, brake)`` [1] with at most one pedal applied: where both are, the
+    smaller is released (the larger one says which way the plan pushes the car; the
+    smaller only trims it, and the next solve re-plans from what was applied)."""
+    throttle, brake = float(throttle), float(brake)
+    if throttle > 0.0 and brake > 0.0:
+        return (throttle, 0.0) if throttle >= brake else (0.0, brake)
+    return throttle, brake
 
 
 @dataclass
@@ -237,8 +257,9 @@ class RecedingHorizon:
         becomes the :attr:`plan` and its prediction goes to ``info["prediction"]``;
         otherwise the previous plan of the same variant, shifted by the samples since it
         was made, or the driver's ``driver_pedals``. ``info["fallback"]`` says which
-        (``None``, ``"plan"``, ``"driver"``). The estimator is told the pedals applied and
-        the first stage's model parameters ``P[0, :4]``.
+        (``None``, ``"plan"``, ``"driver"``). The pedals are made exclusive
+        (:func:`exclusive_pedals`); the estimator is told the pedals applied and the first
+        stage's model parameters ``P[0, :4]``.
         """
         var = self.variant(name)
         tr = var.tr
@@ -251,7 +272,7 @@ class RecedingHorizon:
         if ok:
             self.plan = Plan(name, res.w, res.lam_g, t)
             info["fallback"] = None
-            u0 = np.clip(U[0, :2], lb, ub)
+            u0 = np.array(exclusive_pedals(*np.clip(U[0, :2], lb, ub)))
             dt = self.problem.sample_time
             info["prediction"] = {
                 "t": (t + dt * np.arange(tr.N + 1)).tolist(),
@@ -268,12 +289,13 @@ class RecedingHorizon:
                 _, U_prev = tr.unpack(self.plan.w)
                 self.fallbacks["plan"] += 1
                 info["fallback"] = "plan"
-                u0 = np.clip(U_prev[k, :2], lb, ub)
+                u0 = np.array(exclusive_pedals(*np.clip(U_prev[k, :2], lb, ub)))
                 var.estimator.predict(u0, P[0, :4])
                 return float(u0[0]), float(u0[1])
         # fallback 2: the baseline driver
         self.plan = None
         self.fallbacks["driver"] += 1
         info["fallback"] = "driver"
-        var.estimator.predict(np.array(driver_pedals), P[0, :4])
-        return driver_pedals
+        pedals = exclusive_pedals(*driver_pedals)
+        var.estimator.predict(np.array(pedals), P[0, :4])
+        return pedals

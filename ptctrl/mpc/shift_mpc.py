@@ -12,10 +12,13 @@ methods:
     in 1 s stages (the first from the measured speed), and a recursion over (state,
     shifts used) — equivalent to enumerating the admissible sequences, but linear in the
     horizon — returns the cheapest: fuel, the DP's shift, lock-up and jerk-proxy
-    penalties, engine speed within idle … limiter and torque within the full-load curve
-    as constraints. The throttle and brake then come from one warm-started real-time
-    iteration of the throttle-MPC problem (:mod:`ptctrl.mpc.transcription`,
-    :mod:`ptctrl.mpc.solvers`, solved by the
+    penalties, engine speed within idle … limiter, torque within the full-load curve and
+    the drivability constraint set (the gear's least locked engine speed, the engine speed
+    after a shift) as constraints; a stage asking more than the car can give is saturated
+    to the state of most tractive effort, as in the DP (:func:`~ptctrl.mpc.dp.stage_costs`).
+    The throttle and brake then come from one warm-started real-time iteration of the
+    throttle-MPC problem (:mod:`ptctrl.mpc.transcription`, :mod:`ptctrl.mpc.solvers`,
+    solved by the
     :class:`~ptctrl.mpc.receding_horizon.RecedingHorizon` the throttle MPC uses too) with
     the planned gears as its stage parameters, or from the baseline driver
     (``throttle="driver"``).
@@ -29,10 +32,15 @@ methods:
 
 ``ptctrl study run mpc-cycles`` measures both (solve time, fuel, tracking). Failures never
 crash the run: a failed solve applies the previous plan shifted by one sample, then the
-baseline driver's pedals; a gear plan without a feasible sequence falls back to the
-Table 3.3 schedule; each is counted in ``Action.info["fallbacks"]``. The lock-up clutch
-is engaged by slip control on the converter model (:class:`~ptctrl.controllers.lockup.LockupCommand`
-with the quasi-static model's converter characteristic).
+baseline driver's pedals; a gear plan that fails (an error, not an over-demanding trace:
+that is saturated) falls back to the Table 3.3 schedule; each is counted in
+``Action.info["fallbacks"]``. Every gear request — the plan's, the ``"nlp"`` method's,
+the fallback schedule's, a replayed DP optimum's — and every lock-up engagement passes
+the :class:`~ptctrl.controllers.shift_guard.ShiftGuard` of the drivability constraint set
+(dwell, reversal, shift rate, engine speed after the shift, lock-up only in an engaged
+gear above its floor). The lock-up clutch is engaged by slip control on the converter
+model (:class:`~ptctrl.controllers.lockup.LockupCommand` with the quasi-static model's
+converter characteristic).
 """
 
 from __future__ import annotations
@@ -46,6 +54,7 @@ import numpy as np
 
 from ptctrl.controllers import Driver, DriverGains, EngineCalibration, ShiftSchedule
 from ptctrl.controllers.lockup import LockupCommand
+from ptctrl.controllers.shift_guard import ShiftGuard
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.control_model import gear_parameters
@@ -55,6 +64,7 @@ from ptctrl.mpc.dp import (
     DpSettings,
     bellman,
     road_load,
+    stage_costs,
     state_index,
     transition_costs,
 )
@@ -106,10 +116,6 @@ class ShiftMpcSettings:
         ``"mpc"`` (throttle-MPC problem with the planned gears) or ``"driver"``.
     costs
         Penalties and rules shared with the offline DP (:class:`~ptctrl.mpc.dp.DpSettings`).
-    min_dwell_s
-        Least time between two shifts [s].
-    shift_settle_s
-        Least time between a shift and a lock-up engagement [s].
     nlp_shift_stages
         Stages of the throttle-MPC horizon at which the ``"nlp"`` method tries a shift.
     """
@@ -119,8 +125,6 @@ class ShiftMpcSettings:
     gear_method: str = "quasi-static"
     throttle: str = "mpc"
     costs: DpSettings = field(default_factory=DpSettings)
-    min_dwell_s: float = 1.0
-    shift_settle_s: float = 0.8
     nlp_shift_stages: tuple[int, ...] = (0, 10)
 
 
@@ -134,11 +138,14 @@ class GearPlan:
         ``(H,)`` gear and lock-up of each stage (stage 0 starts now).
     cost
         Its cost (fuel + penalties) [g].
+    infeasible
+        ``(H,)`` stages saturated: the preview asks more than the car can give there.
     """
 
     gear: np.ndarray
     lockup: np.ndarray
     cost: float
+    infeasible: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
 
 def _augmented_transitions(trans: np.ndarray, max_shifts: int) -> np.ndarray:
@@ -190,17 +197,15 @@ def plan_gears(
     grade
         Road grade [rad].
 
-    Raises
-    ------
-    PtctrlError
-        No feasible admissible sequence.
+    The states and shifts obey the model's drivability constraint set
+    (``model.constraints``); a stage beyond the car's limits is saturated
+    (:func:`~ptctrl.mpc.dp.stage_costs`), so a plan always exists.
     """
     v = np.asarray(speeds, float)
     op = model.stage_table(v, costs.dt, grade)
-    H = v.size - 1
-    stage = (op.fuel_rate * costs.dt * 1e3).reshape(H, N_STATES)
+    stage, _, beyond = stage_costs(model, op, costs.dt)
     w_t = model.turbine_speed(v[:-1, None], np.arange(1, N_GEARS + 1)[None, :])
-    trans = transition_costs(costs, w_t)
+    trans = transition_costs(costs, w_t, model.constraints)
     if not shift_now:
         s = np.arange(N_STATES)
         trans[0] = np.where((s[:, None] // 2) != (s[None, :] // 2), np.inf, trans[0])
@@ -208,7 +213,8 @@ def plan_gears(
     stage_aug = np.tile(stage, (1, max_shifts + 1))
     path, cost, _ = bellman(stage_aug, aug, int(state_index(gear, locked)))
     states = path % N_STATES
-    return GearPlan(states // 2 + 1, (states % 2).astype(bool), cost)
+    infeasible = beyond[np.arange(states.size), states]
+    return GearPlan(states // 2 + 1, (states % 2).astype(bool), cost, infeasible)
 
 
 class ShiftMpc:
@@ -236,6 +242,12 @@ class ShiftMpc:
     replay
         A DP optimum whose gears and lock-up are replayed instead of planned (the throttle
         MPC then runs on the optimal gears: a like-for-like reference for the planner).
+    guard
+        The run-time gate of every shift and lock-up engagement (default:
+        :meth:`ShiftGuard.from_parameters` of ``params`` with the quasi-static model's
+        constraint set).
+    initial_gear
+        Gear the plant starts in (:meth:`reset` returns to it).
 
     Attributes
     ----------
@@ -259,6 +271,8 @@ class ShiftMpc:
         driver_gains: DriverGains | None = None,
         lockup: LockupCommand | None = None,
         replay: DpResult | None = None,
+        guard: ShiftGuard | None = None,
+        initial_gear: int = 1,
     ) -> None:
         from ptctrl.powertrain import default_parameters
 
@@ -280,6 +294,8 @@ class ShiftMpc:
         self.schedule = ShiftSchedule()
         self.lockup = lockup or LockupCommand(converter=self.qs.converter)
         self.replay = replay
+        self.guard = guard or ShiftGuard.from_parameters(self._params, self.qs.constraints)
+        self.initial_gear = int(initial_gear)
         self._gears = [gear_parameters(self._params, g) for g in range(1, N_GEARS + 1)]
         self.receding_horizon = RecedingHorizon(self._params, self.problem)
         if self.settings.throttle == "mpc" or self.settings.gear_method == "nlp":
@@ -304,9 +320,10 @@ class ShiftMpc:
 
     def reset(self, t0: float) -> None:
         self.driver.reset()
-        self.schedule.reset(1)
+        self.schedule.reset(self.initial_gear)
         self.lockup.reset()
-        self.gear, self._shift_t = 1, -1e9
+        self.guard.reset(self.initial_gear)
+        self.gear = self.initial_gear
         self.receding_horizon.reset()
         self._gear_fallbacks = 0
         self.gear_plan: GearPlan | None = None
@@ -318,22 +335,27 @@ class ShiftMpc:
         info: dict[str, Any] = {}
         driver_pedals = self.driver.pedals(t, v)
         self.schedule.update(t, v)  # kept current for the gear fallback
-        target, engage = self._plan_gears(t, v, info)
+        request, engage = self._plan_gears(t, v, info)
         holding = (
             float(self.cycle.speed_at(t)) < HOLD_SPEED
             and float(self.cycle.speed_at(t + 1.0)) < HOLD_SPEED
             and v < 0.5
         )
         if self.settings.gear_method == "nlp" and not holding:
-            target = self._nlp_gear(t, y, info)
+            request = self._nlp_gear(t, y, info)
+        # every gear request and lock-up engagement passes the one gate
+        target = self.guard.permit(t, v, request)
+        if target != request:
+            info["guard_blocked"] = request
+        shifting = request != self.gear
+        engage = engage and self.guard.lockup_allowed(t, v, self.lockup.engaged, shifting)
         modes: dict[str, str] = {}
-        if target != self.gear or t - self._shift_t < self.settings.shift_settle_s:
-            engage = False
         capacity = self.lockup.command(t, engage, y, modes)
         if target != self.gear and not self.lockup.engaged:
             modes["gearbox.gear"] = str(target)
             modes["gearbox.phase"] = "slip_up" if target > self.gear else "slip_down"
-            self.gear, self._shift_t = target, t
+            self.guard.record(t, target)
+            self.gear = target
         if holding:
             throttle, brake = driver_pedals
             self.receding_horizon.plan = None
@@ -374,7 +396,7 @@ class ShiftMpc:
                 locked,
                 st.costs,
                 max_shifts=st.max_shifts,
-                shift_now=t - self._shift_t >= st.min_dwell_s,
+                shift_now=self.guard.may_shift(t),
                 grade=self.grade,
             )
         except PtctrlError:
@@ -383,6 +405,8 @@ class ShiftMpc:
             self.gear_plan = None
             return self.schedule.gear, False
         self.gear_plan = plan
+        if plan.infeasible.size and plan.infeasible[0]:
+            info["infeasible"] = True  # saturated: the trace asks more than the car gives
         info["gear_plan"] = plan.gear.tolist()
         info["lockup_plan"] = plan.lockup.astype(int).tolist()
         return int(plan.gear[0]), bool(plan.lockup[0])
@@ -393,7 +417,7 @@ class ShiftMpc:
         pedals: :meth:`_throttle` applies it when the lock-up variant and the stage-0 gear
         it assumed are the ones applied (a shift may wait for the lock-up to open)."""
         self._nlp_best = None
-        if t - self._shift_t < self.settings.min_dwell_s:
+        if not self.guard.may_shift(t):
             return self.gear
         rh = self.receding_horizon
         name = "locked" if self.lockup.state == "locked" else "open"
@@ -401,16 +425,25 @@ class ShiftMpc:
         tr, N = var.tr, self.problem.horizon
         X0 = rh.initial_state(name, y)
         v_ref = self._v_ref(t, N)
-        w_min = self.qs.lockup_min_speed if self.lockup.state == "locked" else self.qs.w_idle
+        v = float(y["vehicle.v"])
         candidates: list[tuple[int, int | None]] = [(self.gear, None)]
         for g in (self.gear - 1, self.gear + 1):
             for stage in self.settings.nlp_shift_stages:
-                if 1 <= g <= N_GEARS and stage < N:
-                    w = self.qs.turbine_speed(v_ref[stage:], g)
-                    if np.all(w <= self.qs.w_max) and (
-                        self.lockup.state != "locked" or np.all(w >= w_min)
-                    ):
-                        candidates.append((g, stage))
+                if not (1 <= g <= N_GEARS and stage < N):
+                    continue
+                w = self.qs.turbine_speed(v_ref[stage:], g)
+                w_min = self.qs.lockup_min_speed[g - 1]
+                lands = (
+                    self.guard.permit(t, v, g) == g
+                    if stage == 0
+                    else self.guard.speed_allows(float(v_ref[stage]), g)
+                )
+                if (
+                    lands
+                    and np.all(w <= self.qs.w_max)
+                    and (self.lockup.state != "locked" or np.all(w >= w_min))
+                ):
+                    candidates.append((g, stage))
         best, best_cost, t0 = self.gear, np.inf, time.perf_counter()
         for g, k in candidates:
             gears = np.full(N + 1, self.gear)

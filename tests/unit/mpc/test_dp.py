@@ -88,7 +88,8 @@ def test_dp_sequence_respects_engine_speed_limits(model):
     assert np.all(w >= model.w_idle * 0.999)
     assert np.all(w <= model.w_max)
     locked = res.lockup
-    assert np.all(w[locked] >= model.lockup_min_speed)
+    # locked only above the gear's least locked speed of the drivability constraint set
+    assert np.all(w[locked] >= model.lockup_min_speed[res.gear[locked] - 1])
     # the optimum is at least as cheap as every fixed-gear alternative that is feasible
     for g in range(1, 5):
         alt = sequence_fuel(model, cycle, np.full(res.gear.size, g), np.zeros(res.gear.size, bool))

@@ -115,7 +115,9 @@ def test_a_gear_plan_failure_uses_the_schedule_and_is_counted(model, monkeypatch
 
 
 def test_nlp_method_reuses_the_winning_solve_for_the_pedals(model):
-    cycle = DriveCycle.from_arrays("ramp", [0.0, 0.5, 8.0, 12.0], [0.0, 0.0, 15.0, 15.0])
+    # up to 25 km/h: an upshift to 2nd lands above the least engine speed after an
+    # upshift (900 rpm from ~17.5 km/h), so the enumeration has candidates to compare
+    cycle = DriveCycle.from_arrays("ramp", [0.0, 0.5, 8.0, 12.0], [0.0, 0.0, 25.0, 25.0])
     ctrl = ShiftMpc(cycle, ShiftMpcSettings(gear_method="nlp"), model=model)
     run = run_cycle(cycle, controller=ctrl, dt=0.1)
     infos = [a.info for a in run.run.actions]
