@@ -7,12 +7,33 @@ from typing import Any
 
 import numpy as np
 
-from ptctrl.controllers.drivability import DrivabilityConstraints, check_drivability
+from ptctrl.controllers.drivability import (
+    DrivabilityConstraints,
+    DrivabilityTrace,
+    check_drivability,
+)
 from ptctrl.cycles import DriveCycle
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
 from ptctrl.sim.closed_loop import ClosedLoopResult
+from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
-__all__ = ["MpcKpis", "closed_loop_kpis", "percentiles_ms"]
+__all__ = [
+    "INFEASIBLE_ERROR_KMH",
+    "INFEASIBLE_THROTTLE",
+    "OVERLAP_THRESHOLD",
+    "MpcKpis",
+    "closed_loop_kpis",
+    "percentiles_ms",
+]
+
+#: Pedal [1] above which throttle and brake count as applied together (overlap).
+OVERLAP_THRESHOLD = 0.02
+
+#: Throttle [1] at or above which the car gives all it has (infeasible time).
+INFEASIBLE_THROTTLE = 0.99
+
+#: Shortfall [km/h] below the trace at full throttle that counts as infeasible time.
+INFEASIBLE_ERROR_KMH = 1.0
 
 
 def percentiles_ms(seconds: np.ndarray) -> dict[str, float]:
@@ -42,7 +63,10 @@ class MpcKpis(CycleKpis):
         Percentiles of the optimiser's solve time per sample [ms] (for a controller
         without an optimiser: of its ``step`` call).
     step_ms
-        Percentiles of the whole ``controller.step`` call [ms].
+        Percentiles of the whole ``controller.step`` call [ms] (wall time).
+    step_cpu_ms
+        Percentiles of the process CPU time over the ``controller.step`` call [ms]
+        (:func:`time.process_time`; a loaded machine does not make it grow).
     fallbacks
         Samples on a fallback (shifted previous plan or the baseline driver).
     fallbacks_by_kind
@@ -53,6 +77,19 @@ class MpcKpis(CycleKpis):
         included).
     drivability_violations_total
         Their sum (0: the run kept every constraint).
+    pedal_overlap_fraction
+        Fraction of the samples with throttle and brake both above
+        :data:`OVERLAP_THRESHOLD` [1].
+    infeasible_time_s
+        Time with the throttle at or above :data:`INFEASIBLE_THROTTLE` and the car more
+        than :data:`INFEASIBLE_ERROR_KMH` below the trace [s]: the trace asks more than the
+        car gives (the tracking error there is not the controller's).
+    locked_engine_speed_min_rpm
+        Least engine speed with the converter locked [rpm] (``nan``: never locked).
+    locked_speed_margin_rpm
+        Least margin of the locked engine speed above the gear's floor
+        (:attr:`~ptctrl.controllers.drivability.DrivabilityConstraints.w_locked_min`) [rpm]
+        (negative: lugging; ``nan``: never locked).
     """
 
     controller: str = ""
@@ -64,6 +101,11 @@ class MpcKpis(CycleKpis):
     fallbacks_by_kind: dict[str, int] = field(default_factory=dict)
     drivability_violations: dict[str, int] = field(default_factory=dict)
     drivability_violations_total: int = 0
+    step_cpu_ms: dict[str, float] = field(default_factory=dict)
+    pedal_overlap_fraction: float = 0.0
+    infeasible_time_s: float = 0.0
+    locked_engine_speed_min_rpm: float = float("nan")
+    locked_speed_margin_rpm: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -87,8 +129,16 @@ class MpcKpis(CycleKpis):
                 "shifts": self.shifts,
                 "time_in_gear_s": dict(self.time_in_gear_s),
                 "solve_ms": dict(self.solve_ms),
+                "step_ms": dict(self.step_ms),
+                "step_cpu_ms": dict(self.step_cpu_ms),
                 "fallbacks": self.fallbacks,
                 "real_time_factor": self.real_time_factor,
+                "drivability_violations": dict(self.drivability_violations),
+                "drivability_violations_total": self.drivability_violations_total,
+                "pedal_overlap_fraction": self.pedal_overlap_fraction,
+                "infeasible_time_s": self.infeasible_time_s,
+                "locked_engine_speed_min_rpm": self.locked_engine_speed_min_rpm,
+                "locked_speed_margin_rpm": self.locked_speed_margin_rpm,
             }
         )
 
@@ -119,7 +169,10 @@ def closed_loop_kpis(
     solve = [a.info["solve_time_s"] for a in run.actions if "solve_time_s" in a.info]
     last = run.actions[-1].info.get("fallbacks", {}) if run.actions else {}
     by_kind = {k: int(v) for k, v in dict(last).items()}
-    drivability = check_drivability(run, constraints)
+    c = constraints or DrivabilityConstraints.default()
+    drivability = check_drivability(run, c)
+    cpu = run.step_cpu_s
+    actuation = _actuation_kpis(run, cycle, c)
     return MpcKpis(
         **asdict(base),
         controller=controller,
@@ -131,4 +184,40 @@ def closed_loop_kpis(
         fallbacks_by_kind=by_kind,
         drivability_violations=dict(drivability.counts),
         drivability_violations_total=drivability.total,
+        step_cpu_ms=percentiles_ms(cpu) if cpu.size else {},
+        pedal_overlap_fraction=actuation["pedal_overlap_fraction"],
+        infeasible_time_s=actuation["infeasible_time_s"],
+        locked_engine_speed_min_rpm=actuation["locked_engine_speed_min_rpm"],
+        locked_speed_margin_rpm=actuation["locked_speed_margin_rpm"],
     )
+
+
+def _actuation_kpis(
+    run: ClosedLoopResult, cycle: DriveCycle, constraints: DrivabilityConstraints
+) -> dict[str, float]:
+    """Pedal overlap, infeasible time and the locked-converter engine speed of ``run``."""
+    res = run.result
+    t = np.asarray(res.t, float)
+    throttle = np.asarray(res["engine.throttle"], float)
+    brake = np.asarray(res["brake.command"], float)
+    overlap = (throttle > OVERLAP_THRESHOLD) & (brake > OVERLAP_THRESHOLD)
+    # each sample holds its values until the next (zero-order, as the controller applied)
+    dt = np.diff(t, append=t[-1])
+    shortfall_kmh = m_s_to_kmh(np.asarray(cycle.speed_at(t)) - np.asarray(res["vehicle.v"]))
+    infeasible = (throttle >= INFEASIBLE_THROTTLE) & (shortfall_kmh > INFEASIBLE_ERROR_KMH)
+    trace = DrivabilityTrace.from_result(run)
+    gear = np.array([int(g) if g.isdigit() else 0 for g in trace.gear])
+    locked = (np.asarray(trace.lockup) == "locked") & (gear > 0)
+    w = np.asarray(trace.engine_speed, float)
+    if locked.any():
+        floor = np.array([np.inf, *constraints.w_locked_min])[gear]
+        w_min = float(rad_s_to_rpm(np.min(w[locked])))
+        margin = float(rad_s_to_rpm(np.min(w[locked] - floor[locked])))
+    else:
+        w_min = margin = float("nan")
+    return {
+        "pedal_overlap_fraction": float(np.mean(overlap)) if t.size else 0.0,
+        "infeasible_time_s": float(np.sum(dt[infeasible])),
+        "locked_engine_speed_min_rpm": w_min,
+        "locked_speed_margin_rpm": margin,
+    }

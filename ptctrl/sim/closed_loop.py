@@ -76,11 +76,17 @@ class ClosedLoopResult:
         The action of every sample.
     step_time_s
         Wall time of every ``controller.step`` call [s].
+    step_cpu_s
+        CPU time of the process over every ``controller.step`` call [s]
+        (:func:`time.process_time`): on a loaded machine the wall time grows with the
+        other processes' load, the CPU time does not (a multi-threaded solver may take
+        more CPU than wall time). Empty for a result built without it.
     """
 
     result: SimulationResult
     actions: tuple[Action, ...]
     step_time_s: np.ndarray
+    step_cpu_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.result[name]
@@ -161,13 +167,15 @@ def simulate_closed_loop(
     recorder = Recorder(sim)
     actions: list[Action] = []
     step_times: list[float] = []
+    step_cpu: list[float] = []
     n_steps = int(np.ceil(t_final / dt - 1e-9))
     bar = Progress(t_final, "simulating", unit="s") if progress is None else None
     for k in range(n_steps + 1):
         t = min(k * dt, t_final)
         y = dict(zip(measured, map(float, sim.measure(measured)), strict=True))
-        c0 = time.perf_counter()
+        c0, p0 = time.perf_counter(), time.process_time()
         action = controller.step(t, y)
+        step_cpu.append(time.process_time() - p0)
         step_times.append(time.perf_counter() - c0)
         check_interrupt()  # a Ctrl-C that the controller's solver caught
         actions.append(action)
@@ -208,4 +216,4 @@ def simulate_closed_loop(
         bar.close()
     wall = time.perf_counter() - wall0
     result = recorder.result(wall)
-    return ClosedLoopResult(result, tuple(actions), np.array(step_times))
+    return ClosedLoopResult(result, tuple(actions), np.array(step_times), np.array(step_cpu))
