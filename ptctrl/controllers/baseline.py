@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from ptctrl.controllers.drivability import DrivabilityConstraints
 from ptctrl.controllers.driver import Driver, DriverGains
-from ptctrl.controllers.shift_schedule import LockupSchedule, ShiftSchedule, schedule_modes
+from ptctrl.controllers.lockup import LockupCommand
+from ptctrl.controllers.shift_guard import ShiftGuard
+from ptctrl.controllers.shift_schedule import (
+    GuardedSchedules,
+    LockupSchedule,
+    ShiftSchedule,
+    schedule_modes,
+)
 from ptctrl.cycles import DriveCycle
+from ptctrl.plant.driveline import RoadLoad
+from ptctrl.plant.parameters import ParameterSet, load_parameters, packaged_parameter_file
 from ptctrl.sim.closed_loop import Action
 
 __all__ = ["BaselineController", "EngineCalibration"]
@@ -52,12 +63,41 @@ class EngineCalibration:
         }
 
 
+#: The shipped parameter file of the sedan's driveline (its ratios for the default guard).
+DRIVELINE_FILE = "sedan_driveline"
+
+
+@functools.cache
+def _driveline() -> ParameterSet:
+    return load_parameters(packaged_parameter_file(DRIVELINE_FILE))
+
+
+def _default_guard() -> ShiftGuard:
+    # the shipped sedan's ratios; from_parameters builds the guard of the car at hand
+    return ShiftGuard.from_parameters(_driveline())
+
+
 @dataclass
 class BaselineController:
     """Driver + shift schedule + lock-up schedule for the conventional powertrain.
 
     Follows the :class:`~ptctrl.sim.closed_loop.Controller` protocol. Signal and input
-    names are those of :func:`ptctrl.powertrain.build_powertrain`.
+    names are those of :func:`ptctrl.powertrain.build_powertrain`. The schedules keep
+    Table 3.3's thresholds; their requests pass ``guard`` and the clutch closes by slip
+    control (:class:`~ptctrl.controllers.shift_schedule.GuardedSchedules`).
+
+    Attributes
+    ----------
+    guard
+        The drivability gate of every gear and lock-up request (default: the shipped
+        constraint set on the shipped sedan's ratios, ``sedan_driveline``;
+        :meth:`from_parameters` builds it from the car's). ``None``: the thesis
+        schedules as they were, unguarded, with the one-step lock-up (a controller built
+        without the constraint set, for comparison).
+    lockup_command
+        The slip-controlled engagement (with ``guard`` only).
+    initial_gear
+        Gear at the start of a run (1 from a standstill; a mid-cycle start's gear).
     """
 
     cycle: DriveCycle
@@ -67,23 +107,70 @@ class BaselineController:
     shift: ShiftSchedule = field(default_factory=ShiftSchedule)
     lockup: LockupSchedule | None = field(default_factory=LockupSchedule)
     calibration: EngineCalibration = field(default_factory=EngineCalibration)
-    measurements: tuple[str, ...] = ("vehicle.v", *EngineCalibration.measurements)
+    guard: ShiftGuard | None = field(default_factory=_default_guard)
+    lockup_command: LockupCommand = field(default_factory=LockupCommand)
+    initial_gear: int = 1
+    measurements: tuple[str, ...] = (
+        "vehicle.v",
+        *EngineCalibration.measurements,
+        *LockupCommand.measurements,
+    )
 
     def __post_init__(self) -> None:
         self.driver = Driver(self.cycle, self.mass, self.road_load, self.gains)
         self._shift_t = -1e9
+        self.schedules = (
+            None
+            if self.guard is None
+            else GuardedSchedules(self.shift, self.lockup, self.guard, self.lockup_command)
+        )
+
+    @classmethod
+    def from_parameters(
+        cls,
+        cycle: DriveCycle,
+        params: Mapping[str, float],
+        *,
+        constraints: DrivabilityConstraints | None = None,
+        initial_gear: int = 1,
+    ) -> BaselineController:
+        """The thesis baseline for the car of ``params`` (powertrain parameters by path):
+        the driver's feed-forward on the plant's :class:`~ptctrl.plant.driveline.RoadLoad`,
+        the guard on the car's overall ratios and ``constraints`` (default: the shipped
+        set with the ``drivability.`` paths of ``params`` as overrides)."""
+        road = RoadLoad.from_parameters(params)
+        return cls(
+            cycle,
+            mass=road.m,
+            road_load=(road.f0, road.f2),
+            guard=ShiftGuard.from_parameters(params, constraints),
+            initial_gear=initial_gear,
+        )
+
+    @property
+    def gear(self) -> int:
+        """The gear last commanded."""
+        return self.shift.gear
 
     def reset(self, t0: float) -> None:
         self.driver.reset()
-        self.shift.reset(1)
-        if self.lockup is not None:
-            self.lockup.reset()
+        if self.schedules is not None:
+            self.schedules.reset(self.initial_gear)
+        else:
+            self.shift.reset(self.initial_gear)
+            if self.lockup is not None:
+                self.lockup.reset()
         self._shift_t = -1e9
 
     def step(self, t: float, y: Mapping[str, float]) -> Action:
         v = y["vehicle.v"]
         throttle, brake = self.driver.pedals(t, v)
         inputs = {"brake.command": brake, **self.calibration.engine_inputs(throttle, y)}
+        if self.schedules is not None:
+            modes, capacity = self.schedules.step(t, v, y)
+            inputs["converter.lockup_capacity"] = capacity
+            info = {"gear": self.shift.gear, "lockup": self.lockup_command.state}
+            return Action(inputs, modes, info)
         modes, self._shift_t = schedule_modes(self.shift, self.lockup, t, v, self._shift_t)
         if self.lockup is not None:
             inputs["converter.lockup_capacity"] = (

@@ -15,16 +15,19 @@ comparison of the two measures the transmission control alone.
 The calibration is the ``[production_shift]`` and ``[production_lockup]`` tables of
 ``ptctrl/data/params/sedan_calibration.toml`` (:class:`ProductionCalibration`).
 
-The slip-controlled engagement here is a capacity ramp of its own:
-:class:`ptctrl.controllers.lockup.LockupCommand`, the MPC's model-based slip controller, lives in
-the MPC layer (it needs the quasi-static model's converter map), which the controllers do
-not import.
+Every gear and lock-up request passes the one drivability gate,
+:class:`~ptctrl.controllers.shift_guard.ShiftGuard` (dwell, reversal, shift rate, engine
+speed after a shift, lock-up only in an engaged gear above its floor), with the
+calibration's own margins and dwells as the guard's settings; the clutch closes by the one
+slip controller, :class:`~ptctrl.controllers.lockup.LockupCommand` (without a converter
+map at this layer), set from the ``[production_lockup]`` table
+(:meth:`ProductionCalibration.lockup_command`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -32,7 +35,8 @@ import numpy as np
 from ptctrl.controllers.baseline import EngineCalibration
 from ptctrl.controllers.drivability import DrivabilityConstraints, calibration_values
 from ptctrl.controllers.driver import Driver, DriverGains
-from ptctrl.controllers.shift_guard import overall_ratios
+from ptctrl.controllers.lockup import LockupCommand
+from ptctrl.controllers.shift_guard import ShiftGuard, overall_ratios
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import ParameterError
 from ptctrl.plant.component import Parameter
@@ -42,7 +46,7 @@ from ptctrl.sim.closed_loop import Action
 __all__ = [
     "ProductionCalibration",
     "ProductionController",
-    "SlipControlledLockup",
+    "overall_ratios",
 ]
 
 _GEARS = (1, 2, 3, 4)
@@ -136,7 +140,9 @@ class ProductionCalibration:
     lockup_capacity
         Holding capacity once locked [N·m].
     lockup_engage_start, lockup_engage_rate
-        Capacity at the start of an engagement [N·m] and its rise [N·m/s].
+        Capacity at the start of an engagement [N·m] and its rise [N·m/s] (the
+        :class:`~ptctrl.controllers.lockup.LockupCommand` fade-in; it starts the ramp at its
+        own 2 N·m, so ``engage_start`` is read and checked but does not act).
     lockup_near_slip, lockup_hold_margin
         Within ``lockup_near_slip`` [rad/s] of locking, the capacity is at least the engine
         torque plus ``lockup_hold_margin`` [N·m], so that the clutch holds when it locks.
@@ -227,6 +233,22 @@ class ProductionCalibration:
         x = (pedal - self.pedal_light) / (self.pedal_heavy - self.pedal_light)
         return light + float(np.clip(x, 0.0, 1.0)) * (heavy - light)
 
+    def lockup_command(self) -> LockupCommand:
+        """The slip-controlled lock-up with this calibration's capacity, fade-in rate and
+        hold settings (no converter map: the feed-forward of the engine torque)."""
+        return LockupCommand(
+            capacity=self.lockup_capacity,
+            engage_rate=self.lockup_engage_rate,
+            near_slip=self.lockup_near_slip,
+            hold_margin=self.lockup_hold_margin,
+        )
+
+    def gear_at(self, speed_mps: float, pedal: float = 0.0) -> int:
+        """The map's gear at a steady ``speed_mps`` [m/s] reached by accelerating at
+        ``pedal`` [1] (above every upshift line it passed): the start gear of a mid-cycle
+        start (light pedal by default)."""
+        return 1 + sum(1 for g in _GEARS[:-1] if speed_mps > self.upshift_speed(g, pedal))
+
     def upshift_speed(self, gear: int, pedal: float) -> float:
         """Vehicle speed [m/s] above which ``gear`` (1–3) shifts up at ``pedal`` [1]."""
         return self._line(self.up_light[gear - 1], self.up_heavy[gear - 1], pedal)
@@ -237,88 +259,22 @@ class ProductionCalibration:
 
 
 @dataclass
-class SlipControlledLockup:
-    """Lock-up clutch engagement by a capacity ramp, release at once.
-
-    Engaging, the clutch slips (``slip_forward`` when the engine is faster than the turbine,
-    else ``slip_backward``) with a capacity rising from ``engage_start`` at ``engage_rate``:
-    the transmitted torque fades in and the slip closes over a few tenths of a second
-    instead of in one step. Within ``near_slip`` (plus one sample of the measured slip
-    change) of locking the capacity is at least the engine torque plus ``hold_margin``,
-    so that the clutch holds once the slip is zero; locked (slip below 0.2 rad/s), it is
-    ``capacity``. Releasing, the clutch opens in the same sample (before a shift).
-
-    Attributes
-    ----------
-    capacity, engage_start, engage_rate, near_slip, hold_margin
-        See :class:`ProductionCalibration` (``lockup_*``).
-    state
-        ``"open"``, ``"engaging"`` or ``"locked"``.
-    """
-
-    capacity: float
-    engage_start: float
-    engage_rate: float
-    near_slip: float
-    hold_margin: float
-    state: str = "open"
-    _t: float = -1e9
-    _last: tuple[float, float] = (-1e9, 0.0)
-
-    #: Signals read (engine speed and torque, turbine speed).
-    measurements = ("engine.w", "engine.torque_brake", "converter.w_t")
-
-    #: Slip [rad/s] below which the clutch counts as locked.
-    LOCKED_SLIP = 0.2
-
-    def reset(self) -> None:
-        self.state, self._t, self._last = "open", -1e9, (-1e9, 0.0)
-
-    @property
-    def engaged(self) -> bool:
-        """The clutch carries torque (engaging or locked)."""
-        return self.state != "open"
-
-    def command(
-        self, t: float, engage: bool, y: Mapping[str, float], modes: dict[str, str]
-    ) -> float:
-        """Capacity [N·m] for the request ``engage`` at ``t`` [s] from the measurements
-        ``y``; mode commands are written into ``modes``."""
-        slip = float(y["engine.w"]) - float(y["converter.w_t"])
-        h = t - self._last[0]
-        change = abs(slip - self._last[1]) if 0 < h < 0.5 else 0.0
-        self._last = (t, slip)
-        if not engage:
-            if self.state != "open":
-                modes["converter.lockup"] = "open"
-                self.state = "open"
-            return 0.0
-        if self.state == "open":
-            self.state, self._t = "engaging", t
-            modes["converter.lockup"] = "slip_forward" if slip >= 0 else "slip_backward"
-        if self.state == "engaging" and abs(slip) < self.LOCKED_SLIP:
-            self.state = "locked"
-        if self.state == "locked":
-            return self.capacity
-        cap = self.engage_start + self.engage_rate * (t - self._t)
-        if abs(slip) < self.near_slip + change:
-            cap = max(cap, abs(float(y["engine.torque_brake"])) + self.hold_margin)
-        return float(min(cap, self.capacity))
-
-
-@dataclass
 class ProductionController:
     """Driver + pedal-dependent shift map with kickdown + early slip-controlled lock-up.
 
     Follows the :class:`~ptctrl.sim.closed_loop.Controller` protocol (signal and input
-    names of :func:`ptctrl.powertrain.build_powertrain`). Every shift and engagement is
-    checked against ``constraints`` before it is commanded: an upshift only if the
-    turbine speed in the new gear clears the least engine speed after an upshift (plus
-    ``upshift_margin``), a downshift only if it stays below the largest after a downshift
-    (minus ``downshift_margin``), no shift within the dwell or beyond the shift rate, the
-    lock-up clutch only in ``lockup_lowest_gear`` and above, not within
-    ``lockup_after_shift_s`` of a shift, and released above the gear's least locked speed
-    plus ``lockup_release_margin`` (and before every shift).
+    names of :func:`ptctrl.powertrain.build_powertrain`). The map asks for a gear (an
+    upshift above the upshift line at the filtered pedal, one gear down below the
+    downshift line, as many as the lines ask on a kickdown) and the lock-up (3rd and 4th
+    at a moderate pedal); :attr:`guard` grants what the constraint set allows — no shift
+    within the dwell (the calibration's, at least the constraint set's), none reversing
+    the last within ``reversal_dwell_s``, none beyond the shift rate, an upshift only if
+    the turbine speed in the new gear clears the least engine speed after an upshift plus
+    ``upshift_margin``, a downshift (a kickdown too) only down to the gear that stays below
+    the largest minus ``downshift_margin``, the lock-up only in an engaged gear, not within
+    ``lockup_after_shift_s`` of a shift, engaged above the gear's least locked speed plus
+    ``lockup_engage_margin`` and released below it plus ``lockup_release_margin`` (and
+    before every shift). The clutch closes by :attr:`lockup`, the one slip controller.
 
     Parameters
     ----------
@@ -337,6 +293,8 @@ class ProductionController:
         The drivability constraint set it keeps (default: the shipped one).
     gains, engine
         Driver gains and engine calibration (the thesis baseline's by default).
+    initial_gear
+        Gear at the start of a run (1 from a standstill; a mid-cycle start's gear).
     """
 
     cycle: DriveCycle
@@ -349,23 +307,32 @@ class ProductionController:
     constraints: DrivabilityConstraints = field(default_factory=DrivabilityConstraints.default)
     gains: DriverGains = field(default_factory=DriverGains)
     engine: EngineCalibration = field(default_factory=EngineCalibration)
+    initial_gear: int = 1
     measurements: tuple[str, ...] = (
         "vehicle.v",
         *EngineCalibration.measurements,
-        *SlipControlledLockup.measurements,
+        *LockupCommand.measurements,
     )
 
     def __post_init__(self) -> None:
         self.driver = Driver(self.cycle, self.mass, self.road_load, self.gains)
-        c = self.calibration
-        self.lockup = SlipControlledLockup(
-            c.lockup_capacity,
-            c.lockup_engage_start,
-            c.lockup_engage_rate,
-            c.lockup_near_slip,
-            c.lockup_hold_margin,
-        )
+        self.lockup = self.calibration.lockup_command()
         self.reset(0.0)
+
+    def _guard(self) -> ShiftGuard:
+        c, k = self.calibration, self.constraints
+        # the calibration's dwell is longer than the constraint set's: the guard keeps it
+        dwell = max(c.min_dwell_s, k.min_dwell_s)
+        return ShiftGuard(
+            tuple(self.ratios),
+            replace(k, min_dwell_s=dwell),
+            upshift_margin=c.upshift_margin,
+            downshift_margin=c.downshift_margin,
+            reversal_dwell_s=c.reversal_dwell_s,
+            lockup_settle_s=c.lockup_after_shift_s,
+            lockup_engage_margin=c.lockup_engage_margin,
+            lockup_release_margin=c.lockup_release_margin,
+        )
 
     @classmethod
     def from_parameters(
@@ -375,6 +342,7 @@ class ProductionController:
         *,
         calibration: ProductionCalibration | None = None,
         constraints: DrivabilityConstraints | None = None,
+        initial_gear: int = 1,
     ) -> ProductionController:
         """The controller for the car of ``params`` (powertrain parameters by path; the
         driver's feed-forward uses the plant's :class:`~ptctrl.plant.driveline.RoadLoad`,
@@ -389,20 +357,22 @@ class ProductionController:
             ratios=overall_ratios(params),
             calibration=calibration or ProductionCalibration.from_parameters(params),
             constraints=constraints or DrivabilityConstraints.from_parameters(params),
+            initial_gear=initial_gear,
         )
 
     @property
     def gear(self) -> int:
         """The gear last commanded."""
-        return self._gear
+        return self.guard.gear
 
     def reset(self, t0: float) -> None:
         self.driver.reset()
         self.lockup.reset()
-        self._gear = 1
+        # the constraint set may have been replaced since construction
+        self.guard = self._guard()
+        self.guard.reset(self.initial_gear)
         self._pedal: float | None = None
         self._t_last: float | None = None
-        self._shifts: list[tuple[float, int]] = []  # (time, direction)
 
     def _filtered_pedal(self, t: float, throttle: float) -> float:
         tau = self.calibration.pedal_filter_s
@@ -415,49 +385,36 @@ class ProductionController:
         self._t_last = t
         return self._pedal
 
-    def target_gear(self, t: float, v: float, pedal: float, throttle: float) -> int:
-        """The gear the map and the constraints allow at ``t`` [s], vehicle speed ``v``
-        [m/s], filtered ``pedal`` and raw ``throttle`` [1] (the current gear when no shift
-        is allowed)."""
-        c, k = self.calibration, self.constraints
-        g = self._gear
-        if self._shifts:
-            t_last, d_last = self._shifts[-1]
-            if t - t_last < max(c.min_dwell_s, k.min_dwell_s):
-                return g
-        window = [s for s in self._shifts if s[0] > t - k.shift_rate_window_s]
-        if len(window) + 1 > k.max_shifts_per_window:
-            return g
+    def requested_gear(self, v: float, pedal: float, throttle: float) -> int:
+        """The gear the shift map asks at vehicle speed ``v`` [m/s], filtered ``pedal``
+        and raw ``throttle`` [1], before the guard: one gear down below the downshift
+        line (as many as the lines ask on a kickdown), one up above the upshift line."""
+        c, g = self.calibration, self.guard.gear
         kickdown = throttle >= c.kickdown_pedal
         p = 1.0 if kickdown else pedal
-        w_down_max = k.w_downshift_max - c.downshift_margin
         target = g
         while target > 1 and v < c.downshift_speed(target, p):
-            if self.ratios[target - 2] * v > w_down_max:
-                break
             target -= 1
             if not kickdown:
                 break  # one gear at a time but for a kickdown
-        if target == g and g < 4 and v > c.upshift_speed(g, p):
-            if self.ratios[g] * v >= k.w_upshift_min + c.upshift_margin:
-                target = g + 1
-        if target != g and self._shifts and not kickdown:
-            t_last, d_last = self._shifts[-1]
-            if np.sign(target - g) != d_last and t - t_last < c.reversal_dwell_s:
-                return g
+        if target == g and g < len(self.ratios) and v > c.upshift_speed(g, p):
+            target = g + 1
         return target
 
+    def target_gear(self, t: float, v: float, pedal: float, throttle: float) -> int:
+        """The gear the map asks and the guard grants at ``t`` [s], vehicle speed ``v``
+        [m/s], filtered ``pedal`` and raw ``throttle`` [1] (the current gear when no shift
+        is allowed); nothing is recorded."""
+        return self.guard.permit(t, v, self.requested_gear(v, pedal, throttle))
+
     def _want_lockup(self, t: float, v: float, pedal: float, shifting: bool) -> bool:
-        c, g = self.calibration, self._gear
-        if shifting or g < c.lockup_lowest_gear:
+        c, g = self.calibration, self.guard.gear
+        if g < c.lockup_lowest_gear:
             return False
-        if self._shifts and t - self._shifts[-1][0] < c.lockup_after_shift_s:
+        engaged = self.lockup.engaged
+        if pedal > (c.lockup_release_pedal if engaged else c.lockup_max_pedal):
             return False
-        w_locked = self.ratios[g - 1] * v  # engine speed once locked
-        floor = self.constraints.locked_min(g)
-        if self.lockup.engaged:
-            return w_locked > floor + c.lockup_release_margin and pedal <= c.lockup_release_pedal
-        return w_locked > floor + c.lockup_engage_margin and pedal <= c.lockup_max_pedal
+        return self.guard.lockup_allowed(t, v, engaged, shifting)
 
     def step(self, t: float, y: Mapping[str, float]) -> Action:
         v = float(y["vehicle.v"])
@@ -465,13 +422,13 @@ class ProductionController:
         inputs = {"brake.command": brake, **self.engine.engine_inputs(throttle, y)}
         pedal = self._filtered_pedal(t, throttle)
         modes: dict[str, str] = {}
+        previous = self.guard.gear
         target = self.target_gear(t, v, pedal, throttle)
-        shifting = target != self._gear
+        shifting = target != previous
         if shifting:
             modes["gearbox.gear"] = str(target)
-            modes["gearbox.phase"] = "slip_up" if target > self._gear else "slip_down"
-            self._shifts.append((t, int(np.sign(target - self._gear))))
-            self._gear = target
+            modes["gearbox.phase"] = "slip_up" if target > previous else "slip_down"
+            self.guard.record(t, target)
         engage = self._want_lockup(t, v, pedal, shifting)
         inputs["converter.lockup_capacity"] = self.lockup.command(t, engage, y, modes)
-        return Action(inputs, modes, {"gear": self._gear, "lockup": self.lockup.state})
+        return Action(inputs, modes, {"gear": self.guard.gear, "lockup": self.lockup.state})

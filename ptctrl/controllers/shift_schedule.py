@@ -1,12 +1,23 @@
-"""Rule-based gear and lock-up schedules (thesis Table 3.3) with hysteresis."""
+"""Rule-based gear and lock-up schedules (thesis Table 3.3) with hysteresis.
+
+The schedules say what the table asks; :class:`GuardedSchedules` is how a controller
+uses them: every gear and lock-up request passes the drivability gate
+(:class:`~ptctrl.controllers.shift_guard.ShiftGuard`) and the clutch engages by slip control
+(:class:`~ptctrl.controllers.lockup.LockupCommand`). :func:`schedule_modes` is the
+schedules without either (the one-step engagement of the thesis), kept for the open-loop
+experiments and for a controller built without the constraint set.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
+from ptctrl.controllers.lockup import LockupCommand
+from ptctrl.controllers.shift_guard import ShiftGuard
 from ptctrl.units import m_s_to_kmh
 
-__all__ = ["LockupSchedule", "ShiftSchedule", "schedule_modes"]
+__all__ = ["GuardedSchedules", "LockupSchedule", "ShiftSchedule", "schedule_modes"]
 
 
 @dataclass
@@ -38,20 +49,37 @@ class ShiftSchedule:
     def reset(self, gear: int = 1) -> None:
         self.gear, self._last_shift_t = gear, -1e9
 
-    def update(self, t: float, speed_mps: float) -> int | None:
-        """New gear if the schedule shifts at ``t`` (else ``None``)."""
+    def request(self, t: float, speed_mps: float) -> int:
+        """The gear the table asks at ``t`` [s] and ``speed_mps`` [m/s] (the current gear
+        within ``min_dwell_s`` of the last shift); nothing changes (:meth:`commit`)."""
         if t - self._last_shift_t < self.min_dwell_s:
-            return None
+            return self.gear
         v = m_s_to_kmh(speed_mps)
         g = self.gear
         if g <= len(self.upshift_kmh) and v > self.upshift_kmh[g - 1]:
-            target = g + 1
-        elif g > 1 and v < self.upshift_kmh[g - 2] - self.hysteresis_kmh:
-            target = g - 1
-        else:
+            return g + 1
+        if g > 1 and v < self.upshift_kmh[g - 2] - self.hysteresis_kmh:
+            return g - 1
+        return g
+
+    def commit(self, t: float, gear: int) -> None:
+        """Note that ``gear`` was commanded at ``t`` [s] (nothing if it is the current)."""
+        if gear != self.gear:
+            self.gear, self._last_shift_t = int(gear), t
+
+    def update(self, t: float, speed_mps: float) -> int | None:
+        """New gear if the schedule shifts at ``t`` (else ``None``), unguarded."""
+        target = self.request(t, speed_mps)
+        if target == self.gear:
             return None
-        self.gear, self._last_shift_t = target, t
+        self.commit(t, target)
         return target
+
+    def gear_at(self, speed_mps: float) -> int:
+        """The table's gear at a steady ``speed_mps`` [m/s] reached by accelerating
+        (above every upshift speed it passed): the start gear of a mid-cycle start."""
+        v = m_s_to_kmh(speed_mps)
+        return 1 + sum(1 for up in self.upshift_kmh if v > up)
 
 
 @dataclass
@@ -71,14 +99,17 @@ class LockupSchedule:
     def reset(self) -> None:
         self.engaged = False
 
+    def wants(self, speed_mps: float, gear: int, shifting: bool, engaged: bool) -> bool:
+        """Whether the schedule asks for the clutch engaged at ``speed_mps`` [m/s] in
+        ``gear`` (``engaged``: it is now, so the release speed applies); pure."""
+        v = m_s_to_kmh(speed_mps)
+        if shifting or gear not in self.gears or v < self.release_kmh:
+            return False
+        return v > self.engage_kmh or engaged
+
     def update(self, speed_mps: float, gear: int, shifting: bool) -> bool | None:
         """New engagement state if it changes (else ``None``)."""
-        v = m_s_to_kmh(speed_mps)
-        want = self.engaged
-        if shifting or gear not in self.gears or v < self.release_kmh:
-            want = False
-        elif v > self.engage_kmh:
-            want = True
+        want = self.wants(speed_mps, gear, shifting, self.engaged)
         if want == self.engaged:
             return None
         self.engaged = want
@@ -125,3 +156,78 @@ def schedule_modes(
         if engage is not None:
             modes["converter.lockup"] = "slip_forward" if engage else "open"
     return modes, last_shift_t
+
+
+@dataclass
+class GuardedSchedules:
+    """The thesis' gear and lock-up schedules within the drivability constraints.
+
+    Every sample the shift schedule's request goes through ``guard``
+    (:meth:`~ptctrl.controllers.shift_guard.ShiftGuard.permit`, then ``record``): no shift
+    within the constraint set's dwell or beyond its shift rate, none into an engine speed
+    outside its limits (the table's 1→2 at 15 km/h lands the turbine at ~770 rpm, below
+    the 900 rpm floor, so it waits until ~17.5 km/h). The lock-up schedule's request is
+    granted only where
+    :meth:`~ptctrl.controllers.shift_guard.ShiftGuard.lockup_allowed` (an engaged gear,
+    not just after a shift, the locked engine speed above the gear's floor), and the
+    clutch closes by slip control (``command``) instead of in one step.
+
+    Attributes
+    ----------
+    shift
+        The shift schedule (its thresholds and its own dwell).
+    lockup
+        The lock-up schedule (``None``: converter open throughout).
+    guard
+        The drivability gate (its gear is the commanded gear).
+    command
+        The slip-controlled lock-up.
+    """
+
+    shift: ShiftSchedule
+    lockup: LockupSchedule | None
+    guard: ShiftGuard
+    command: LockupCommand = field(default_factory=LockupCommand)
+
+    def reset(self, gear: int = 1) -> None:
+        """Start in ``gear`` with the converter open."""
+        self.shift.reset(gear)
+        self.guard.reset(gear)
+        self.command.reset()
+        if self.lockup is not None:
+            self.lockup.reset()
+
+    @property
+    def gear(self) -> int:
+        """The gear last commanded."""
+        return self.guard.gear
+
+    def step(
+        self, t: float, speed_mps: float, y: Mapping[str, float]
+    ) -> tuple[dict[str, str], float]:
+        """Mode commands and the lock-up capacity input [N·m] at ``t`` [s].
+
+        Parameters
+        ----------
+        speed_mps
+            Vehicle speed [m/s].
+        y
+            Measurements, :attr:`LockupCommand.measurements` among them.
+        """
+        modes: dict[str, str] = {}
+        previous = self.guard.gear
+        gear = self.guard.permit(t, speed_mps, self.shift.request(t, speed_mps))
+        shifting = gear != previous
+        if shifting:
+            modes["gearbox.gear"] = str(gear)
+            modes["gearbox.phase"] = "slip_up" if gear > previous else "slip_down"
+            self.guard.record(t, gear)
+            self.shift.commit(t, gear)
+        if self.lockup is None:
+            return modes, 0.0
+        engaged = self.command.engaged
+        want = self.lockup.wants(speed_mps, gear, shifting, engaged) and (
+            self.guard.lockup_allowed(t, speed_mps, engaged, shifting)
+        )
+        self.lockup.engaged = want
+        return modes, self.command.command(t, want, y, modes)

@@ -86,20 +86,27 @@ class PlantSpec:
 
 
 def baseline(ctx: ControllerContext) -> Controller:
-    """The rule-based baseline (:func:`~ptctrl.powertrain.baseline_controller`)."""
-    from ptctrl.powertrain import baseline_controller
+    """The rule-based baseline: Table 3.3 schedules behind the shift guard of the
+    constraint set, slip-controlled lock-up
+    (:meth:`~ptctrl.controllers.baseline.BaselineController.from_parameters`), starting in
+    ``ctx.initial_gear``."""
+    from ptctrl.controllers.baseline import BaselineController
 
-    return baseline_controller(ctx.cycle, ctx.params)
+    return BaselineController.from_parameters(
+        ctx.cycle, ctx.params, constraints=ctx.constraints, initial_gear=ctx.initial_gear
+    )
 
 
 def production(ctx: ControllerContext) -> Controller:
     """The production-like baseline
     (:meth:`~ptctrl.controllers.production.ProductionController.from_parameters`):
     pedal-dependent shift lines with kickdown and early slip-controlled lock-up within the
-    drivability constraints, the thesis baseline's driver."""
+    drivability constraints, the thesis baseline's driver; starts in ``ctx.initial_gear``."""
     from ptctrl.controllers.production import ProductionController
 
-    return ProductionController.from_parameters(ctx.cycle, ctx.params)
+    return ProductionController.from_parameters(
+        ctx.cycle, ctx.params, constraints=ctx.constraints, initial_gear=ctx.initial_gear
+    )
 
 
 def throttle_mpc(ctx: ControllerContext) -> Controller:

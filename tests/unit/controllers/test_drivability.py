@@ -172,26 +172,32 @@ def test_kpis_catch_a_controller_built_without_the_constraints():
     )
     values = default_parameters()
     road = RoadLoad.from_parameters(values)
-    ctrl = BaselineController(
-        cycle,
-        mass=road.m,
-        road_load=(road.f0, road.f2),
-        shift=ShiftSchedule(upshift_kmh=(8.0, 9.0, 10.0), min_dwell_s=0.5),
-        lockup=LockupSchedule(gears=(4,), engage_kmh=27.0, release_kmh=20.0),
-    )
     plant = build_powertrain("mvem")
     x0, modes = standstill_state(plant, values)
-    run = simulate_closed_loop(
-        plant,
-        ctrl,
-        cycle.duration,
-        params=values,
-        dt=DT,
-        inputs={"vehicle.grade": 0.0, "vehicle.wind": 0.0},
-        x0=x0,
-        modes=modes,
-    )
-    kpis = closed_loop_kpis(run, cycle, controller="hand-made", plant="mvem")
+
+    def drive(guarded: bool):
+        ctrl = BaselineController(
+            cycle,
+            mass=road.m,
+            road_load=(road.f0, road.f2),
+            shift=ShiftSchedule(upshift_kmh=(8.0, 9.0, 10.0), min_dwell_s=0.5),
+            lockup=LockupSchedule(gears=(4,), engage_kmh=27.0, release_kmh=20.0),
+            # without the guard: the schedules as they are, one-step lock-up
+            **({} if guarded else {"guard": None}),
+        )
+        run = simulate_closed_loop(
+            plant,
+            ctrl,
+            cycle.duration,
+            params=values,
+            dt=DT,
+            inputs={"vehicle.grade": 0.0, "vehicle.wind": 0.0},
+            x0=x0,
+            modes=modes,
+        )
+        return run, closed_loop_kpis(run, cycle, controller="hand-made", plant="mvem")
+
+    run, kpis = drive(guarded=False)
     v = kpis.drivability_violations
     assert v["lugging"] >= 1  # locked in 4th far below 1200 rpm
     assert v["dwell"] >= 2  # 1 -> 2 -> 3 -> 4 in 0.5 s steps
@@ -200,3 +206,11 @@ def test_kpis_catch_a_controller_built_without_the_constraints():
     locked = run.result.mode("converter.lockup") == "locked"
     assert locked.any()
     assert rad_s_to_rpm(np.min(run.result["engine.w"][locked])) < 1000.0
+    assert kpis.locked_speed_margin_rpm < -200.0  # the KPI shows how far below the floor
+    # the same schedules behind the shift guard: every request the constraint set refuses
+    # waits (the dwell, the 900 rpm floor after an upshift, no lock-up at 30 km/h in 4th,
+    # ~1000 rpm locked against its 1200 rpm floor)
+    run, kpis = drive(guarded=True)
+    assert kpis.drivability_violations_total == 0, kpis.drivability_violations
+    assert (run.result.mode("converter.lockup") == "open").all()
+    assert kpis.shifts >= 2  # it still shifts, later

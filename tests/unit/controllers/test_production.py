@@ -105,9 +105,12 @@ def test_kickdown_on_a_pedal_step(params):
     assert ctrl.target_gear(t_step + 5.0, v50, pedal=0.05, throttle=1.0) == 2
     assert ctrl.target_gear(t_step + 5.0, v50, pedal=0.05, throttle=0.5) == 4
     # ... but never into an engine speed above the constraint's (less the margin): with
-    # 2500 rpm allowed, 2nd (2575 rpm) is out, 3rd (1770 rpm) in
-    ctrl.constraints = replace(ctrl.constraints, w_downshift_max=rpm_to_rad_s(2500.0))
-    assert ctrl.target_gear(t_step + 5.0, v50, pedal=0.05, throttle=1.0) == 3
+    # 2500 rpm allowed, 2nd (2575 rpm) is out, 3rd (1770 rpm) in (the guard's call)
+    k = replace(ctrl.constraints, w_downshift_max=rpm_to_rad_s(2500.0))
+    low = ProductionController.from_parameters(cruise, params, constraints=k, initial_gear=4)
+    assert low.gear == 4
+    assert low.target_gear(t_step + 5.0, v50, pedal=0.05, throttle=1.0) == 3
+    assert low.guard.permit(t_step + 5.0, v50, 2) == 3
 
 
 def test_hysteresis_no_hunting_around_a_shift_point(params):
