@@ -13,11 +13,12 @@ beyond-acceleration
     A synthetic trace asking 0→100 km/h in 5 s (5.6 m/s², about twice what the car can
     do), a cruise and a stop: no controller can follow it, none may abort on it.
 grade
-    A UDDS segment on constant grades of 0, ±4 and ±8 %.
+    UDDS 15–130 s (a launch, stop-and-go, a cruise near 50 km/h, a stop) on constant
+    grades of 0, ±4 and ±8 %.
 mass
     The same segment with the vehicle mass −20 % and +20 %, known to the controllers.
 mid-start
-    Segments of UDDS, HWFET and WLTC starting where the trace is moving.
+    60 s of UDDS, HWFET and WLTC from a time where the trace is moving (86–95 km/h).
 
 A run that raises is recorded as aborted (its row says why) and the study goes on; the
 goal is none. Each row has fuel [g], fuel against ``production`` and against ``thesis``
@@ -28,9 +29,11 @@ fraction, the infeasible time, the controller's CPU time per step (p50/p99) and 
 time of the run. The acceptance points of the suite (no aborted run, no violation, overlap
 ≤ 0.1 % of the samples, no shift reversal within the dwell) are evaluated from the
 measured rows. ``--quick`` runs one short representative of each kind of case with the two
-baselines only (a smoke test of the pipeline, not the acceptance); the full suite runs the
-MPC and DP controllers on every case but the full standard cycles, where only the baselines
-and the DP run (the closed-loop MPCs on full cycles are the ``mpc-cycles`` study).
+baselines only (a smoke test of the pipeline, not the acceptance). The full suite runs
+every controller on every case but the full standard cycles, which only the baselines
+drive: the MPC and DP controllers on the four full cycles take about 25 min of CPU time
+(the ``mpc-cycles`` study runs them), the suite as it is about 10 min. To run them too,
+``run_robustness(suite(full_cycle_controllers=CONTROLLERS))``.
 
 Outputs: ``robustness.csv`` (every column), ``robustness.md`` (the tables and the
 acceptance), ``robustness.json`` (the rows, read back by
@@ -78,9 +81,9 @@ __all__ = [
 CONTROLLERS = ("thesis", "production", "shift-mpc", "throttle-mpc", "dp", "dp-mpc")
 #: The cheap controllers: the quick suite's, and the only closed loops on full cycles.
 BASELINES = ("thesis", "production")
-#: Controllers of the full standard cycles (the closed-loop MPCs on full cycles take
-#: minutes each: they are the ``mpc-cycles`` study's).
-FULL_CYCLE_CONTROLLERS = ("thesis", "production", "dp")
+#: Controllers of the full standard cycles in :func:`suite` (the MPC and DP closed loops
+#: on full cycles take minutes each: they are the ``mpc-cycles`` study's).
+FULL_CYCLE_CONTROLLERS = BASELINES
 #: Sample period of every controller [s].
 DT = 0.1
 #: Largest fraction of the samples with throttle and brake both applied (issue 15) [1].
@@ -206,23 +209,29 @@ class RobustnessCase:
         return values
 
 
-#: The UDDS segment of the grade and mass cases (a launch to 50 km/h, a cruise, a stop and
-#: a second launch) [s].
-SEGMENT = (0.0, 150.0)
-#: Mid-cycle starts: (cycle, start [s]) where the trace is moving, and their length [s].
-MID_STARTS = (("udds", 250.0), ("udds", 800.0), ("hwfet", 350.0), ("wltc", 1200.0))
+#: The UDDS segment of the grade and mass cases: (start, length) [s]. From 15 s: the
+#: launch, stop-and-go at 25–40 km/h, a cruise near 50 km/h and the stop at 125 s.
+SEGMENT = (15.0, 115.0)
+#: Mid-cycle starts: (cycle, start [s]) where the trace is moving (90, 95 and 86 km/h),
+#: and their length [s].
+MID_STARTS = (("udds", 250.0), ("hwfet", 350.0), ("wltc", 1200.0))
 MID_START_SECONDS = 60.0
 #: Length of the quick suite's segments [s].
 QUICK_SECONDS = 30.0
 
 
-def suite(quick: bool = False) -> tuple[RobustnessCase, ...]:
+def suite(
+    quick: bool = False, *, full_cycle_controllers: Sequence[str] = FULL_CYCLE_CONTROLLERS
+) -> tuple[RobustnessCase, ...]:
     """The cases of the study.
 
     Parameters
     ----------
     quick
         One short representative of each kind (30 s segments), for tests and CI.
+    full_cycle_controllers
+        The controllers that drive the four full standard cycles (every controller
+        drives the other cases).
     """
     if quick:
         q = QUICK_SECONDS
@@ -237,7 +246,7 @@ def suite(quick: bool = False) -> tuple[RobustnessCase, ...]:
         )
     start, length = SEGMENT
     cases = [
-        RobustnessCase(name, "standard", name, controllers=FULL_CYCLE_CONTROLLERS)
+        RobustnessCase(name, "standard", name, controllers=tuple(full_cycle_controllers))
         for name in ("udds", "hwfet", "wltc", "nedc")
     ]
     cases.append(
@@ -716,6 +725,7 @@ def run_robustness(
     quick: bool = False,
     dt: float = DT,
     progress: Callable[[str], object] | None = None,
+    on_run: Callable[[RobustnessCase, str, dict[str, Any], Any], object] | None = None,
 ) -> RobustnessResult:
     """Run every controller on every case (a case's own ``controllers`` restrict it).
 
@@ -733,6 +743,10 @@ def run_robustness(
         Controller period [s].
     progress
         Called with one line per finished run.
+    on_run
+        Called as ``on_run(case, controller, row, run)`` after each run (``run``: the
+        :class:`~ptctrl.evaluation.runner.ClosedLoopRun`, ``None`` if it aborted); the
+        result keeps the rows only, not the trajectories.
 
     Returns
     -------
@@ -750,8 +764,10 @@ def run_robustness(
     rows: list[dict[str, Any]] = []
     with Progress(len(plan), "control-robustness", unit="runs") as bar:
         for k, (case, name) in enumerate(plan):
-            row, _ = run_case(case, name, params, dt=dt)
+            row, run = run_case(case, name, params, dt=dt)
             rows.append(row)
+            if on_run is not None:
+                on_run(case, name, row, run)
             check_interrupt()
             bar.update(k + 1)
             if row["aborted"]:

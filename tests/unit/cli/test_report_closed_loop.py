@@ -35,3 +35,30 @@ def test_closed_loop_report_compares_controllers(tmp_path):
     for row in kpis.values():
         assert row["speed_rms_error_kmh"] < 2.0
         assert row["step_ms_p99"] > 0.0
+
+
+def test_closed_loop_report_adds_a_robustness_study(tmp_path):
+    from ptctrl.study.control_robustness import RobustnessCase, run_robustness
+
+    case = RobustnessCase("udds[15+5s]", "standard", "udds", 15.0, 5.0)
+    study = tmp_path / "study"
+    study.mkdir()
+    result = run_robustness([case], ("thesis",))
+    (study / "robustness.json").write_text(json.dumps(result.to_json()))
+    out = tmp_path / "cl"
+    args = ["report", "closed-loop", "--duration", "5", "--controllers", "production"]
+    assert main([*args, "--robustness", str(study), "--out", str(out)]) == 0
+    html = (out / "index.html").read_text()
+    assert "Robustness suite (control-robustness study)" in html
+    assert "<h2>Drivability</h2>" in html
+
+
+def test_closed_loop_report_names_a_folder_without_a_study(tmp_path, capsys):
+    code = main(
+        ["report", "closed-loop", "--robustness", str(tmp_path), "--out", str(tmp_path / "o")]
+    )
+    assert code != 0
+    err = capsys.readouterr().err
+    assert f"--robustness {tmp_path}" in err
+    assert "robustness.json" in err
+    assert not (tmp_path / "o" / "index.html").exists()
