@@ -32,7 +32,8 @@ measured rows. ``--quick`` runs one short representative of each kind of case wi
 baselines only (a smoke test of the pipeline, not the acceptance). The full suite runs
 every controller on every case but the full standard cycles, which only the baselines
 drive: the MPC and DP controllers on the four full cycles take about 25 min of CPU time
-(the ``mpc-cycles`` study runs them), the suite as it is about 10 min. To run them too,
+(the ``mpc-cycles`` study runs them on UDDS, HWFET and WLTC), the suite as it is about
+10 min. To run them too,
 ``run_robustness(suite(full_cycle_controllers=CONTROLLERS))``.
 
 Outputs: ``robustness.csv`` (every column), ``robustness.md`` (the tables and the
@@ -63,6 +64,8 @@ from ptctrl.study.base import Study, StudyContext, StudyOutput
 if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
+
+    from ptctrl.evaluation.kpi import MpcKpis
 
 __all__ = [
     "COLUMNS",
@@ -113,6 +116,7 @@ COLUMNS = (
     "jerk_rms_m_s3",
     "violations_total",
     *(f"viol_{k}" for k in VIOLATION_KINDS),
+    "locked_margin_rpm",
     "overlap_fraction",
     "infeasible_time_s",
     "cpu_step_p50_ms",
@@ -127,6 +131,8 @@ COLUMN_NOTES = {
     "fuel_vs_production_pct": "100·(fuel_g / fuel_g of production on the same case − 1) [%]",
     "fuel_vs_thesis_pct": "100·(fuel_g / fuel_g of thesis on the same case − 1) [%]",
     "distance_error_pct": "100·(distance driven / distance of the trace − 1) [%]",
+    "locked_margin_rpm": "least locked-converter engine speed above the gear's floor "
+    "(negative: lugging; empty: never locked) [rpm]",
     "overlap_fraction": "fraction of the samples with throttle and brake both applied [1]",
     "infeasible_time_s": "time the trace asked more than the car could give [s]",
     "cpu_step_p50_ms": "CPU time (process_time) of the controller step, median [ms]",
@@ -265,15 +271,9 @@ def suite(
 
 
 # -- one run ---------------------------------------------------------------------------
-def _number(value: Any) -> float:
-    return float(value) if value is not None else math.nan
-
-
-def _kpi_row(kpis: Any, cycle: DriveCycle) -> dict[str, Any]:
-    """The table's KPI columns of one run (:class:`~ptctrl.evaluation.kpi.MpcKpis`)."""
+def _kpi_row(kpis: MpcKpis, cycle: DriveCycle) -> dict[str, Any]:
+    """The table's KPI columns of one run."""
     violations = dict(kpis.drivability_violations)
-    # helper B's KPIs (issue 15): read by name while they land; NaN says "not measured"
-    cpu = getattr(kpis, "step_cpu_ms", None) or {}
     return {
         "fuel_g": kpis.fuel_g,
         "distance_km": kpis.distance_km,
@@ -286,10 +286,11 @@ def _kpi_row(kpis: Any, cycle: DriveCycle) -> dict[str, Any]:
         "jerk_rms_m_s3": kpis.jerk_rms_m_s3,
         "violations_total": int(kpis.drivability_violations_total),
         **{f"viol_{k}": int(violations.get(k, 0)) for k in VIOLATION_KINDS},
-        "overlap_fraction": _number(getattr(kpis, "pedal_overlap_fraction", None)),
-        "infeasible_time_s": _number(getattr(kpis, "infeasible_time_s", None)),
-        "cpu_step_p50_ms": _number(cpu.get("p50")),
-        "cpu_step_p99_ms": _number(cpu.get("p99")),
+        "locked_margin_rpm": kpis.locked_speed_margin_rpm,
+        "overlap_fraction": kpis.pedal_overlap_fraction,
+        "infeasible_time_s": kpis.infeasible_time_s,
+        "cpu_step_p50_ms": kpis.step_cpu_ms["p50"],
+        "cpu_step_p99_ms": kpis.step_cpu_ms["p99"],
         "fallbacks": int(kpis.fallbacks),
     }
 
@@ -436,9 +437,10 @@ class RobustnessResult:
         dict
             ``runs``, ``aborted_runs``, ``aborted`` (``case/controller: error``),
             ``violations_by_controller`` (total over its completed runs),
-            ``reversals_total``, ``overlap_max`` (largest overlap fraction; NaN while
-            not measured) and the verdicts ``no_aborted_run``, ``no_violation``,
-            ``overlap_le_limit``, ``no_reversal``.
+            ``reversals_total``, ``overlap_max`` (largest overlap fraction),
+            ``locked_margin_min_rpm`` (least locked-converter engine speed above the
+            gear's floor over the suite; NaN: never locked) and the verdicts
+            ``no_aborted_run``, ``no_violation``, ``overlap_le_limit``, ``no_reversal``.
         """
         done = [r for r in self.rows if not r["aborted"]]
         by_ctrl = {
@@ -448,6 +450,7 @@ class RobustnessResult:
         overlaps = [r["overlap_fraction"] for r in done]
         overlap_max = max(overlaps) if overlaps else math.nan
         reversals = int(sum(r["viol_reversal"] for r in done))
+        margins = [m for r in done if math.isfinite(m := float(r["locked_margin_rpm"]))]
         return {
             "runs": len(self.rows),
             "aborted_runs": len(self.aborted),
@@ -455,9 +458,9 @@ class RobustnessResult:
             "violations_by_controller": by_ctrl,
             "reversals_total": reversals,
             "overlap_max": overlap_max,
+            "locked_margin_min_rpm": min(margins) if margins else math.nan,
             "no_aborted_run": not self.aborted,
             "no_violation": all(v == 0 for v in by_ctrl.values()),
-            # NaN (not measured) is not a pass
             "overlap_le_limit": bool(overlap_max <= OVERLAP_LIMIT),
             "no_reversal": reversals == 0,
         }
@@ -468,20 +471,21 @@ class RobustnessResult:
         header = [
             "case", "controller", "fuel [g]", "fuel vs production [%]",
             "fuel vs thesis [%]", "speed RMS [km/h]", "distance error [%]", "shifts",
-            "jerk RMS [m/s³]", "violations", "overlap [%]", "infeasible [s]",
+            "jerk RMS [m/s³]", "violations", "locked margin [rpm]", "overlap [%]",
+            "infeasible [s]",
             "CPU/step p50 [ms]", "CPU/step p99 [ms]", "aborted",
         ]  # fmt: skip
         rows: list[list[object]] = []
         for r in self.rows:
             if r["aborted"]:
-                rows.append([r["case"], r["controller"], *["—"] * 12, "yes: " + r["error"]])
+                rows.append([r["case"], r["controller"], *["—"] * 13, "yes: " + r["error"]])
                 continue
             rows.append([
                 r["case"], r["controller"], r["fuel_g"], r["fuel_vs_production_pct"],
                 r["fuel_vs_thesis_pct"], r["speed_rms_error_kmh"], r["distance_error_pct"],
                 r["shifts"], r["jerk_rms_m_s3"], r["violations_total"],
-                100.0 * r["overlap_fraction"], r["infeasible_time_s"], r["cpu_step_p50_ms"],
-                r["cpu_step_p99_ms"], "no",
+                r["locked_margin_rpm"], 100.0 * r["overlap_fraction"], r["infeasible_time_s"],
+                r["cpu_step_p50_ms"], r["cpu_step_p99_ms"], "no",
             ])  # fmt: skip
         return header, rows
 
@@ -501,16 +505,15 @@ class RobustnessResult:
         a = self.acceptance()
         aborted = "; ".join(f"{k} ({v})" for k, v in a["aborted"].items())
         violations = ", ".join(f"{c} {n}" for c, n in a["violations_by_controller"].items())
-        overlap = (
-            f"{100 * a['overlap_max']:.3f} % of the samples (limit {100 * OVERLAP_LIMIT:g} %)"
-            if math.isfinite(a["overlap_max"])
-            else "not measured by the KPIs"
-        )
+        overlap = f"{100 * a['overlap_max']:.3f} % of the samples (limit {100 * OVERLAP_LIMIT:g} %)"
+        margin = a["locked_margin_min_rpm"]
         lines = [
             f"{a['runs']} runs, {a['aborted_runs']} aborted" + (f": {aborted}" if aborted else ""),
             f"drivability violations: {violations}",
             f"shift reversals within the dwell: {a['reversals_total']}",
             f"largest throttle·brake overlap: {overlap}",
+            "least locked-converter engine speed above the gear's floor: "
+            + (f"{margin:+.0f} rpm" if math.isfinite(margin) else "never locked"),
         ]
         if self.quick:
             lines.append("quick suite: short segments and the baselines only, not the acceptance")
