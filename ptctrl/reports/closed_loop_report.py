@@ -26,6 +26,7 @@ from ptctrl.controllers.drivability import (
     DrivabilityReport,
     check_drivability,
 )
+from ptctrl.evaluation.kpi import MpcKpis
 from ptctrl.reports.html import HtmlPage
 from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
@@ -79,6 +80,15 @@ _KPI_ROWS = (
     ("shifts", "shifts"),
     ("energy_balance_residual", "energy balance residual [1]"),
     ("real_time_factor", "real-time factor (simulated / wall time) [1]"),
+)
+
+#: Rows of the closed-loop KPIs (:class:`~ptctrl.evaluation.kpi.MpcKpis`), shown when every
+#: run has them (runs of :func:`~ptctrl.evaluation.runner.run_closed_loop`).
+_CLOSED_LOOP_ROWS = (
+    ("pedal_overlap_fraction", "throttle·brake overlap (share of samples) [1]"),
+    ("infeasible_time_s", "infeasible time (full throttle, behind the trace) [s]"),
+    ("locked_speed_margin_rpm", "least locked engine speed above the gear's floor [rpm]"),
+    ("fallbacks", "samples on a fallback"),
 )
 
 #: A single-sample spike: the input steps by more than this (fraction of full pedal) and
@@ -318,17 +328,26 @@ def add_robustness_section(page: HtmlPage, result: RobustnessView) -> None:
         plt.close(fig)
 
 
+#: The data files a robustness study writes beside its page, and what they hold.
+_ROBUSTNESS_FILES = (
+    ("robustness.csv", "every run, every column"),
+    ("robustness.md", "the tables and findings as Markdown"),
+    ("robustness.json", "the rows and cases ('ptctrl report closed-loop --robustness DIR')"),
+    ("summary.json", "the acceptance points and the rows"),
+)
+
+
 def write_robustness_report(result: RobustnessView, out_dir: Path) -> Path:
     """Write ``out_dir/index.html``: the robustness section alone (the study's page)."""
     title = "Control robustness" + (" (quick suite)" if result.quick else "")
     page = HtmlPage(title)
     page.paragraph(
         "Every controller on the standard cycles and on cases off them (an impossible "
-        "trace, grades, vehicle masses, mid-cycle starts), on the mean-value plant. "
-        "robustness.csv has every column; robustness.json is read back by "
-        "'ptctrl report closed-loop --robustness DIR'."
+        "trace, grades, vehicle masses, mid-cycle starts), on the mean-value plant."
     )
-    page.link("robustness.csv", "robustness.csv: every run, every column")
+    for name, text in _ROBUSTNESS_FILES:
+        if (Path(out_dir) / name).is_file():
+            page.link(name, f"{name}: {text}")
     add_robustness_section(page, result)
     return page.write(Path(out_dir) / "index.html")
 
@@ -397,16 +416,26 @@ def write_closed_loop_report(
     rows: list[list[object]] = []
     for key, label in _KPI_ROWS:
         rows.append([label, *[getattr(runs[n].kpis, key) for n in names]])
+    closed_loop = all(isinstance(runs[n].kpis, MpcKpis) for n in names)
+    if closed_loop:
+        for key, label in _CLOSED_LOOP_ROWS:
+            rows.append([label, *[getattr(runs[n].kpis, key) for n in names]])
     rows.append(["throttle single-sample spikes", *[int(spikes[n].size) for n in names]])
     for q in (*_PERCENTILES, "max"):
         key = f"step_ms_p{q}" if q != "max" else "step_ms_max"
         label = f"step time p{q} [ms]" if q != "max" else "step time max [ms]"
         rows.append([label, *[timing[n][key] for n in names]])
+    if closed_loop:
+        for q in ("p50", "p99"):
+            label = f"step CPU time {q} [ms]"
+            rows.append([label, *[runs[n].kpis.step_cpu_ms[q] for n in names]])
     page.table(["", *names], rows, quantities="rows")
     page.paragraph(
         "Total variation: Σ|u[k+1] − u[k]| of the held command over the cycle, per second; "
         "it grows when an input chatters. A single-sample spike: the throttle moves by more "
-        f"than {100 * SPIKE_STEP:g} % of full pedal and the next sample undoes it.",
+        f"than {100 * SPIKE_STEP:g} % of full pedal and the next sample undoes it. Step "
+        "time: wall time of the controller's step call; step CPU time: the process time "
+        "over it, which a loaded machine does not inflate.",
         note=True,
     )
     page.heading("Drivability")

@@ -801,12 +801,15 @@ def _run(ctx: StudyContext) -> StudyOutput:
     ctx.path("robustness.md").write_text(result.markdown())
     for kind in ("fuel", "violations", "tracking"):
         files.append(ctx.save_figure(result.plot(kind), f"{kind}.png"))
+    summary = {
+        "acceptance": result.acceptance(),
+        "quick": ctx.quick,
+        "rows": result.to_json()["rows"],
+    }
+    files.append(ctx.save_json(summary, "summary.json"))
     files.append(write_robustness_report(result, ctx.out))
-    acceptance = result.acceptance()
     for line in result.findings():
         ctx.progress(line)
-    summary = {"acceptance": acceptance, "quick": ctx.quick, "rows": result.to_json()["rows"]}
-    files.append(ctx.save_json(summary, "summary.json"))
     return StudyOutput(tuple(files), summary)
 
 

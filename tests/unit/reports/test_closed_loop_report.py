@@ -61,6 +61,8 @@ def test_report_counts_violations_of_the_constraint_set_it_is_given(run, tmp_pat
         assert kpis["thesis"]["drivability"]["counts"]["dwell"] == dwell
         html = _text((out / "index.html").read_text())
         assert "<h2>Drivability</h2>" in html
+        assert "<td>step CPU time p99 [ms]</td>" in html
+        assert "<td>throttle·brake overlap (share of samples) [1]</td>" in html
         assert f"<tr><td>dwell</td><td>{dwell}</td></tr>" in html
         if dwell:
             first = expected.times["dwell"][0]
