@@ -21,6 +21,7 @@ MAX_HORIZON = 1000
 EXAMPLE = """\
 examples:
   ptctrl closed-loop --cycle udds --duration 60 --controller throttle-mpc --json
+  ptctrl closed-loop --cycle udds --start 200 --duration 60 --controller production
   ptctrl closed-loop --cycle hwfet --controller baseline --out out/hwfet-baseline
   ptctrl closed-loop --cycle udds --duration 30 --controller throttle-mpc --solver ipopt
 """
@@ -31,7 +32,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "closed-loop",
         help="run a controller (baseline, throttle MPC, ...) on a plant over a drive cycle",
         description="Closed-loop run of a registered controller on a registered plant: "
-        "fuel, tracking, jerk, shifts, solve times and fallbacks as JSON.",
+        "fuel, tracking, jerk, shifts, solve and step times (wall and CPU), fallbacks, "
+        "drivability violations, pedal overlap and infeasible time. With --start where "
+        "the trace moves, the car starts in the trimmed steady state at the trace's speed "
+        "and acceleration there (mean-value plant).",
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -77,20 +81,25 @@ def _run(args: argparse.Namespace) -> int:
     from ptctrl.cycles import load_cycle
 
     # the inputs first: a bad cycle, segment or parameter file fails before the stack loads
-    cycle = cycle_segment(load_cycle(args.cycle), args.start, args.duration)
+    full = load_cycle(args.cycle)
+    segment = cycle_segment(full, args.start, args.duration)
     params = parameter_overrides(args)
 
     from ptctrl.evaluation.runner import grade_rad, run_closed_loop
 
     options = {k: getattr(args, k) for k in ("solver", "horizon") if getattr(args, k) is not None}
+    # a --start runs from the trace's state there (a trimmed state where it moves); the
+    # run covers the same segment, re-timed to start at 0
     run = run_closed_loop(
         args.controller,
-        cycle,
+        full if args.start else segment,
         plant=args.plant,
         params=params,
         grade=grade_rad(args.grade),
         dt=args.dt,
         options=options,
+        start=args.start or None,
+        duration=segment.duration if args.start else None,
     )
     summary = run.kpis.summary()
     if args.out:
@@ -104,5 +113,5 @@ def _run(args: argparse.Namespace) -> int:
         for key, value in summary.items():
             if isinstance(value, dict):
                 value = ", ".join(f"{k} {v:.3g}" for k, v in value.items())
-            print(f"{key:>22}: {value:.4g}" if isinstance(value, float) else f"{key:>22}: {value}")
+            print(f"{key:>28}: {value:.4g}" if isinstance(value, float) else f"{key:>28}: {value}")
     return 0

@@ -98,6 +98,9 @@ class BaselineController:
         The slip-controlled engagement (with ``guard`` only).
     initial_gear
         Gear at the start of a run (1 from a standstill; a mid-cycle start's gear).
+    initial_pedal
+        Pedal of the trimmed start (throttle, brake as its negative, [1]): the driver's
+        first command, its integral set to match (``None``: from zero).
     """
 
     cycle: DriveCycle
@@ -110,6 +113,7 @@ class BaselineController:
     guard: ShiftGuard | None = field(default_factory=_default_guard)
     lockup_command: LockupCommand = field(default_factory=LockupCommand)
     initial_gear: int = 1
+    initial_pedal: float | None = None
     measurements: tuple[str, ...] = (
         "vehicle.v",
         *EngineCalibration.measurements,
@@ -133,6 +137,7 @@ class BaselineController:
         *,
         constraints: DrivabilityConstraints | None = None,
         initial_gear: int = 1,
+        initial_pedal: float | None = None,
     ) -> BaselineController:
         """The thesis baseline for the car of ``params`` (powertrain parameters by path):
         the driver's feed-forward on the plant's :class:`~ptctrl.plant.driveline.RoadLoad`,
@@ -145,6 +150,7 @@ class BaselineController:
             road_load=(road.f0, road.f2),
             guard=ShiftGuard.from_parameters(params, constraints),
             initial_gear=initial_gear,
+            initial_pedal=initial_pedal,
         )
 
     @property
@@ -153,7 +159,7 @@ class BaselineController:
         return self.shift.gear
 
     def reset(self, t0: float) -> None:
-        self.driver.reset()
+        self.driver.reset(self.initial_pedal)
         if self.schedules is not None:
             self.schedules.reset(self.initial_gear)
         else:

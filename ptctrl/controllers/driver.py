@@ -78,9 +78,15 @@ class Driver:
         self.gains = gains or DriverGains()
         self._integral = 0.0
         self._t_last: float | None = None
+        self._preset: float | None = None
 
-    def reset(self) -> None:
+    def reset(self, pedal: float | None = None) -> None:
+        """Forget the integral; with ``pedal`` (throttle ≥ 0, brake as its negative, [1])
+        the first :meth:`pedals` call returns it, its integral set to match (a bumpless
+        start from a trimmed state: without it, the mid-cycle start's first pedal is the
+        feed-forward's rough inverse, not what holds the car on the trace)."""
         self._integral, self._t_last = 0.0, None
+        self._preset = None if pedal is None else float(np.clip(pedal, -1.0, 1.0))
 
     def pedals(self, t: float, speed: float) -> tuple[float, float]:
         """``(throttle, brake)`` in [0, 1] at time ``t`` [s] and vehicle speed [m/s]."""
@@ -101,6 +107,10 @@ class Driver:
         demand = g.ff_gain * force / g.force_full_pedal
         if force < -g.coast_force:
             demand = (force + g.coast_force) / g.brake_force_full
+        if self._preset is not None and g.ki > 0:
+            # bumpless: the integral that makes this first command the preset pedal
+            self._integral = (self._preset - demand - g.kp * error) / g.ki
+            self._preset = None
         command = demand + g.kp * error + g.ki * self._integral
         saturated = command > 1.0 or command < -1.0
         if not saturated:

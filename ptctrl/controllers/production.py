@@ -295,6 +295,9 @@ class ProductionController:
         Driver gains and engine calibration (the thesis baseline's by default).
     initial_gear
         Gear at the start of a run (1 from a standstill; a mid-cycle start's gear).
+    initial_pedal
+        Pedal of the trimmed start (throttle, brake as its negative, [1]): the driver's
+        first command, its integral set to match (``None``: from zero).
     """
 
     cycle: DriveCycle
@@ -308,6 +311,7 @@ class ProductionController:
     gains: DriverGains = field(default_factory=DriverGains)
     engine: EngineCalibration = field(default_factory=EngineCalibration)
     initial_gear: int = 1
+    initial_pedal: float | None = None
     measurements: tuple[str, ...] = (
         "vehicle.v",
         *EngineCalibration.measurements,
@@ -343,6 +347,7 @@ class ProductionController:
         calibration: ProductionCalibration | None = None,
         constraints: DrivabilityConstraints | None = None,
         initial_gear: int = 1,
+        initial_pedal: float | None = None,
     ) -> ProductionController:
         """The controller for the car of ``params`` (powertrain parameters by path; the
         driver's feed-forward uses the plant's :class:`~ptctrl.plant.driveline.RoadLoad`,
@@ -358,6 +363,7 @@ class ProductionController:
             calibration=calibration or ProductionCalibration.from_parameters(params),
             constraints=constraints or DrivabilityConstraints.from_parameters(params),
             initial_gear=initial_gear,
+            initial_pedal=initial_pedal,
         )
 
     @property
@@ -366,7 +372,7 @@ class ProductionController:
         return self.guard.gear
 
     def reset(self, t0: float) -> None:
-        self.driver.reset()
+        self.driver.reset(self.initial_pedal)
         self.lockup.reset()
         # the constraint set may have been replaced since construction
         self.guard = self._guard()

@@ -93,7 +93,12 @@ def baseline(ctx: ControllerContext) -> Controller:
     from ptctrl.controllers.baseline import BaselineController
 
     return BaselineController.from_parameters(
-        ctx.cycle, ctx.params, constraints=ctx.constraints, initial_gear=ctx.initial_gear
+        ctx.cycle,
+        ctx.params,
+        constraints=ctx.constraints,
+        initial_gear=ctx.initial_gear,
+        # the runner's trimmed pedal on a start in motion (a bumpless start)
+        initial_pedal=ctx.options.get("initial_pedal"),
     )
 
 
@@ -105,7 +110,12 @@ def production(ctx: ControllerContext) -> Controller:
     from ptctrl.controllers.production import ProductionController
 
     return ProductionController.from_parameters(
-        ctx.cycle, ctx.params, constraints=ctx.constraints, initial_gear=ctx.initial_gear
+        ctx.cycle,
+        ctx.params,
+        constraints=ctx.constraints,
+        initial_gear=ctx.initial_gear,
+        # the runner's trimmed pedal on a start in motion (a bumpless start)
+        initial_pedal=ctx.options.get("initial_pedal"),
     )
 
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ptctrl.cycles import DriveCycle
+from ptctrl.errors import SimulationError
 from ptctrl.evaluation.kpi import MpcKpis, closed_loop_kpis
 from ptctrl.evaluation.registry import ControllerContext, make_controller, plant_spec
 from ptctrl.sim import ClosedLoopResult, Controller, SolverOptions, simulate_closed_loop
@@ -16,7 +17,14 @@ from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["ClosedLoopRun", "grade_rad", "run_closed_loop"]
+__all__ = [
+    "INITIAL_PEDAL_OPTION",
+    "THESIS_BASELINES",
+    "ClosedLoopRun",
+    "grade_rad",
+    "run_closed_loop",
+    "start_gear",
+]
 
 
 def grade_rad(percent: float) -> float:
@@ -78,6 +86,37 @@ def _model_parameters(engine: str, values: Mapping[str, float]) -> Mapping[str, 
     return values if engine == "mvem" else mean_value_parameters(values)
 
 
+#: Controller option the runner sets on a start in motion: the trimmed pedal (throttle,
+#: brake as its negative, [1]); the baselines' factories pass it on (a bumpless start).
+INITIAL_PEDAL_OPTION = "initial_pedal"
+
+#: Controllers whose start gear is the thesis schedule's (the others: the production map's).
+THESIS_BASELINES = ("thesis", "baseline")
+
+
+def start_gear(controller: str, speed: float, params: Mapping[str, float]) -> int:
+    """The gear a mid-cycle start at ``speed`` [m/s] begins in: the thesis schedule's
+    (Table 3.3) for the thesis baseline, the production map's at a light pedal for every
+    other controller (the baseline savings are quoted against), moved into the constraint
+    set's engine-speed limits (down while the turbine speed is below the least after an
+    upshift, up while it is above the largest after a downshift)."""
+    from ptctrl.controllers.production import ProductionCalibration
+    from ptctrl.controllers.shift_guard import ShiftGuard
+    from ptctrl.controllers.shift_schedule import ShiftSchedule
+
+    if controller in THESIS_BASELINES:
+        gear = ShiftSchedule().gear_at(speed)
+    else:
+        gear = ProductionCalibration.from_parameters(params).gear_at(speed)
+    guard = ShiftGuard.from_parameters(params)
+    c = guard.constraints
+    while gear > 1 and guard.turbine_speed(speed, gear) < c.w_upshift_min:
+        gear -= 1
+    while gear < guard.n_gears and guard.turbine_speed(speed, gear) > c.w_downshift_max:
+        gear += 1
+    return gear
+
+
 def run_closed_loop(
     controller: str,
     cycle: DriveCycle,
@@ -88,8 +127,10 @@ def run_closed_loop(
     dt: float = 0.1,
     options: Mapping[str, Any] | None = None,
     solver_options: SolverOptions | None = None,
+    start: float | None = None,
+    duration: float | None = None,
 ) -> ClosedLoopRun:
-    """Drive ``cycle`` from a standstill with the controller ``controller``.
+    """Drive ``cycle`` (from ``start``) with the controller ``controller``.
 
     Parameters
     ----------
@@ -111,16 +152,59 @@ def run_closed_loop(
         Controller options (see the factory, e.g. :func:`ptctrl.evaluation.registry.throttle_mpc`).
     solver_options
         Plant integrator settings (default :func:`~ptctrl.powertrain.solver_defaults`).
+    start
+        Start of the run in ``cycle`` [s] (``None``: from its beginning, at a standstill).
+        Where the trace moves at ``start``, the car starts in the trimmed steady state at
+        the trace's speed and acceleration there
+        (:func:`~ptctrl.powertrain.moving_start.moving_state`, converter open) in the gear
+        of :func:`start_gear`, and the controller starts in that gear
+        (:attr:`~ptctrl.evaluation.registry.ControllerContext.initial_gear`); where it is at
+        rest, at a standstill. The run and its KPIs cover ``cycle.segment(start,
+        duration)``, re-timed to start at 0.
+    duration
+        Length of the run from ``start`` [s] (default: to the end of ``cycle``).
+
+    Raises
+    ------
+    SimulationError
+        A start in motion on the multi-cycle plant (trimmed on the mean-value engine only).
     """
     from ptctrl.powertrain import default_parameters, solver_defaults, standstill_state
+    from ptctrl.powertrain.moving_start import AT_REST, moving_state
 
     spec = plant_spec(plant)
+    speed = 0.0 if start is None else float(cycle.speed_at(float(start)))
+    moving = start is not None and speed > AT_REST
+    if moving and spec.engine != "mvem":
+        # before the plant is built (the crank-angle plant takes a while)
+        raise SimulationError(
+            f"--start {start:g} s: the trace moves there ({m_s_to_kmh(speed):.1f}"
+            f" km/h) and a start in motion is trimmed on the mean-value plant only; plant "
+            f"'{plant}' starts at a standstill (give --plant mvem or a start at rest)"
+        )
     values = default_parameters(spec.engine, params)
     model = spec.build()
-    x0, modes = standstill_state(model, values, grade=grade)
-    ctx = ControllerContext(
-        cycle, _model_parameters(spec.engine, values), dt, grade, plant, dict(options or {})
-    )
+    model_values = _model_parameters(spec.engine, values)
+    gear, opts = 1, dict(options or {})
+    if start is None:
+        x0, modes = standstill_state(model, values, grade=grade)
+    else:
+        start = float(start)
+        length = cycle.duration - start if duration is None else float(duration)
+        # the trace's acceleration just after the start (what the first samples follow)
+        accel = float(cycle.acceleration_at(start + 0.5, window=1.0))
+        cycle = cycle.segment(start, length)
+        if moving:
+            gear = start_gear(controller, speed, model_values)
+            x0, modes, trimmed = moving_state(
+                model, values, speed=speed, acceleration=accel, gear=gear, grade=grade
+            )
+            # the trimmed pedal, for a bumpless start of the controllers that read it
+            pedal = trimmed["engine.throttle"] - trimmed["brake.command"]
+            opts.setdefault(INITIAL_PEDAL_OPTION, pedal)
+        else:
+            x0, modes = standstill_state(model, values, grade=grade)
+    ctx = ControllerContext(cycle, model_values, dt, grade, plant, opts, initial_gear=gear)
     ctrl = make_controller(controller, ctx)
     run = simulate_closed_loop(
         model,
@@ -133,5 +217,7 @@ def run_closed_loop(
         modes=modes,
         options=solver_options or solver_defaults(spec.engine),
     )
-    kpis = closed_loop_kpis(run, cycle, controller=controller, plant=plant)
+    kpis = closed_loop_kpis(
+        run, cycle, controller=controller, plant=plant, constraints=ctx.constraints
+    )
     return ClosedLoopRun(cycle, ctrl, run, kpis)
