@@ -76,7 +76,8 @@ N_GEARS = 4
 _RPM = rpm_to_rad_s(1.0)
 #: Bracket of the pump-speed bisection [rad/s] (far above any feasible engine speed).
 _W_HIGH = 1500.0
-_BISECTIONS = 34
+#: Bisection steps: the bracket over 2²⁶, 2·10⁻⁵ rad/s, far below what the maps resolve.
+_BISECTIONS = 26
 
 
 # -- engine ---------------------------------------------------------------------------------
@@ -516,7 +517,13 @@ class QuasiStaticPowertrain:
         # locked: engine on the turbine
         w_lock = w_t
         # open: pump speed for the turbine torque, and the closed-throttle (or idle) speed
-        w_req, w_closed = self._open_speeds(w_t, tau_t, inertia)
+        # (the bisection only where the converter is open: half the work of a stage table)
+        w_req, w_closed = w_t.copy(), w_t.copy()
+        open_ = ~locked
+        if np.any(open_):
+            w_req[open_], w_closed[open_] = self._open_speeds(
+                w_t[open_], tau_t[open_], inertia[open_]
+            )
         w_open = np.maximum(w_req, w_closed)
         w_e = np.where(locked, w_lock, w_open)
         tau_p_open, tau_t_open = self.converter.torques(w_open, w_t)
@@ -558,16 +565,22 @@ class QuasiStaticPowertrain:
         """Pump speed transmitting ``tau_t``, and the speed where the closed-throttle
         engine balances the pump (at least idle), by joint bisection [rad/s]."""
         conv, eng = self.converter, self.engine
+        sr, sr_max = conv.speed_ratio, float(conv.speed_ratio[-1])
+        # the same values as conv.torques and eng.torque_limits (interpolation clamped at
+        # the tables' ends), one table lookup each per step: the planner's hot loop
+        w_grid, t_closed = eng.speed, eng.torque_min
         lo0 = w_t * conv.min_pump_speed_ratio
         lo_a, hi_a = lo0.copy(), np.full_like(w_t, _W_HIGH)
         lo_b, hi_b = lo0.copy(), np.full_like(w_t, _W_HIGH)
         for _ in range(_BISECTIONS):
             mid_a, mid_b = 0.5 * (lo_a + hi_a), 0.5 * (lo_b + hi_b)
-            _, t_a = conv.torques(mid_a, w_t)
-            p_b, _ = conv.torques(mid_b, w_t)
+            sr_a = np.clip(w_t / np.maximum(mid_a, 1e-6), 0.0, sr_max)
+            sr_b = np.clip(w_t / np.maximum(mid_b, 1e-6), 0.0, sr_max)
+            t_a = np.interp(sr_a, sr, conv.c_turbine) * mid_a**2
+            p_b = np.interp(sr_b, sr, conv.c_pump) * mid_b**2
             up_a = t_a < tau_t
             lo_a, hi_a = np.where(up_a, mid_a, lo_a), np.where(up_a, hi_a, mid_a)
-            up_b = p_b + inertia < eng.torque_limits(mid_b)[0]
+            up_b = p_b + inertia < np.interp(mid_b, w_grid, t_closed)
             lo_b, hi_b = np.where(up_b, mid_b, lo_b), np.where(up_b, hi_b, mid_b)
         return 0.5 * (lo_a + hi_a), np.maximum(0.5 * (lo_b + hi_b), self.w_idle)
 

@@ -86,14 +86,17 @@ __all__ = [
 HOLD_SPEED = 0.01
 
 #: Throttle-MPC weights of the shift MPC (the rest as :class:`~ptctrl.mpc.problem.Weights`).
-#: Fuel counts more and speed error less than in the throttle MPC (tracking is held by the
-#: soft ±1 m/s band; the RMS error stays well below 1 km/h); a dearer brake pedal and pedal
-#: rate keep the real-time iteration from braking against the throttle, which with the
-#: throttle MPC's own weights overlapped the pedals 4–6 % of the time.
+#: Fuel counts more than in the throttle MPC; the speed error as much, since a fair
+#: comparison is at equal tracking: with a speed weight of 1.5 the car ran 0.2 km/h below
+#: the trace on average (UDDS 0–300 s: 0.46 % short of the distance, against 0.05 % for the
+#: production baseline) and part of the "saving" was driving less; at 4 it tracks closer
+#: than the baseline (RMS 0.18 vs 0.39 km/h, distance +0.06 %). A dearer brake pedal and
+#: pedal rate keep the real-time iteration from planning brake against throttle (the
+#: pedals applied are exclusive anyway, :func:`~ptctrl.mpc.receding_horizon.exclusive_pedals`).
 WEIGHTS: dict[str, float] = {
     "fuel": 5.0,
-    "speed": 1.5,
-    "terminal_speed": 1.5,
+    "speed": 4.0,
+    "terminal_speed": 4.0,
     "brake": 8.0,
     "throttle_rate": 1.0,
     "jerk": 0.05,
