@@ -65,3 +65,65 @@ def test_unguarded_thesis_schedule_is_caught_uphill(hill):
     k = closed_loop_kpis(run, hill, controller="thesis-unguarded", plant="mvem")
     assert k.drivability_violations["lockup_engagement"] >= 1
     assert k.drivability_violations_total > 0
+
+
+class _Replay:
+    """Drives :class:`GuardedSchedules` with a prescribed speed (no plant)."""
+
+    def __init__(self, schedules):
+        self.s = schedules
+        schedules.reset(1)
+
+    def run(self, times, speeds):
+        gears, caps = [], []
+        for t, v in zip(times, speeds, strict=True):
+            w_t = self.s.guard.turbine_speed(v, self.s.gear)
+            y = {"engine.w": w_t + 30.0, "converter.w_t": w_t, "engine.torque_brake": 40.0}
+            _, cap = self.s.step(float(t), float(v), y)
+            gears.append(self.s.gear)
+            caps.append(cap)
+        return np.array(gears), np.array(caps)
+
+
+def _thesis_schedules():
+    from ptctrl.controllers.shift_guard import ShiftGuard
+    from ptctrl.controllers.shift_schedule import GuardedSchedules, LockupSchedule, ShiftSchedule
+    from ptctrl.powertrain import default_parameters
+
+    guard = ShiftGuard.from_parameters(default_parameters())
+    return GuardedSchedules(ShiftSchedule(), LockupSchedule(), guard)
+
+
+def test_guard_delays_the_thesis_upshift_into_a_too_low_engine_speed():
+    """Table 3.3's 1 -> 2 at 15 km/h would land the turbine at 15/3.6 * 19.4 = 81 rad/s
+    (770 rpm), below the 900 rpm floor: the guard lets it happen at 900 rpm, 17.5 km/h."""
+    from ptctrl.units import kmh_to_m_s, rad_s_to_rpm
+
+    s = _thesis_schedules()
+    t = np.arange(0.0, 20.0, 0.1)
+    v = kmh_to_m_s(t)  # 1 km/h per second
+    gears, _ = _Replay(s).run(t, v)
+    first = int(np.flatnonzero(gears == 2)[0])
+    w_after = s.guard.turbine_speed(v[first], 2)
+    assert rad_s_to_rpm(w_after) >= 900.0
+    assert rad_s_to_rpm(s.guard.turbine_speed(v[first - 1], 2)) < 900.0
+    assert 17.0 < t[first] < 18.0
+
+
+def test_guard_caps_the_shift_rate_of_a_hunting_schedule():
+    """A speed dithering ±7 km/h around the 2 <-> 3 threshold every 3.2 s makes Table 3.3
+    (5 km/h hysteresis, its own 1.5 s dwell) ask for a shift every 1.6 s; the guard grants
+    at most the constraint set's 12 in any 60 s."""
+    from ptctrl.controllers.drivability import DrivabilityConstraints
+    from ptctrl.units import kmh_to_m_s
+
+    s = _thesis_schedules()
+    t = np.arange(0.0, 120.0, 0.1)
+    v = kmh_to_m_s(np.where(t < 5.0, 6.0 * t, 28.0 + 7.0 * np.sign(np.sin(2 * np.pi * t / 3.2))))
+    _Replay(s).run(t, v)
+    times = np.array([ts for ts, _ in s.guard.shifts])
+    k = DrivabilityConstraints.default()
+    assert len(times) > 12  # it shifts, ...
+    for ts in times:  # ... but never beyond the rate
+        assert np.sum((times > ts - k.shift_rate_window_s + 1e-9) & (times <= ts)) <= 12
+    assert np.all(np.diff(times) >= 1.5 - 1e-9)
