@@ -172,9 +172,10 @@ class DrivabilityConstraints:
       least one sample period). Closing the slip at the rate ``ṡ`` takes the engine-side
       inertia's torque ``J·ṡ`` (0.51 kg·m²: ≈ 130 N·m at 250 rad/s², about the engine's
       part-load torque) into the driveline; faster is a torque step at the wheel that
-      excites the shuffle mode. The MPC's slip controller
-      (:class:`ptctrl.controllers.lockup.LockupCommand`) plans ≤ 160 rad/s²; the thesis schedule's
-      one-step engagement closes ~1150 rpm in 0.2 s (≈ 600 rad/s²).
+      excites the shuffle mode. The one slip controller every controller engages with
+      (:class:`ptctrl.controllers.lockup.LockupCommand`) plans ≤ 160 rad/s²; the thesis
+      schedule's one-step engagement (unguarded, ``BaselineController(guard=None)``)
+      closes ~1150 rpm in 0.2 s (≈ 600 rad/s²).
 
     Attributes
     ----------
