@@ -135,7 +135,16 @@ def throttle_mpc(ctx: ControllerContext) -> Controller:
         problem = replace(problem, **changes)
     if opts.get("weights"):
         problem = problem.with_weights(**opts["weights"])
-    return ThrottleMpc(ctx.cycle, problem, params=dict(ctx.params), grade=ctx.grade)
+    from ptctrl.controllers.shift_guard import ShiftGuard
+
+    return ThrottleMpc(
+        ctx.cycle,
+        problem,
+        params=dict(ctx.params),
+        grade=ctx.grade,
+        guard=ShiftGuard.from_parameters(ctx.params, ctx.constraints),
+        initial_gear=ctx.initial_gear,
+    )
 
 
 def _shift_mpc(ctx: ControllerContext, *, replay_dp: bool) -> Controller:

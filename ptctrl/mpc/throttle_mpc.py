@@ -1,9 +1,12 @@
 """Throttle MPC: throttle and brake for speed tracking with minimal fuel and jerk.
 
 Gears come from the Table 3.3 schedule and the lock-up clutch from its schedule, exactly
-as in the rule-based baseline; spark (MBT) and Φ from the baseline's
-:class:`~ptctrl.controllers.EngineCalibration`. Over the horizon the MPC previews the
-drive cycle (reference speed per stage) and the gears the schedule will select on it.
+as in the rule-based baseline: their requests pass the drivability constraint set's
+:class:`~ptctrl.controllers.shift_guard.ShiftGuard` and the clutch closes by slip control
+(:class:`~ptctrl.controllers.shift_schedule.GuardedSchedules`, the thesis baseline's);
+spark (MBT) and Φ from the baseline's :class:`~ptctrl.controllers.EngineCalibration`.
+Over the horizon the MPC previews the drive cycle (reference speed per stage) and the
+gears the schedule will select on it.
 
 The problem is solved by :class:`~ptctrl.mpc.receding_horizon.RecedingHorizon` (shared
 with the shift MPC). Failures never crash the run: if the solver fails (or returns a
@@ -21,7 +24,9 @@ from typing import Any
 import numpy as np
 
 from ptctrl.controllers import Driver, DriverGains, EngineCalibration, LockupSchedule, ShiftSchedule
-from ptctrl.controllers.shift_schedule import schedule_modes
+from ptctrl.controllers.lockup import LockupCommand
+from ptctrl.controllers.shift_guard import ShiftGuard
+from ptctrl.controllers.shift_schedule import GuardedSchedules
 from ptctrl.cycles import DriveCycle
 from ptctrl.mpc.control_model import ControlModel, gear_parameters
 from ptctrl.mpc.estimation import FullStateFeedback, StateEstimator
@@ -70,6 +75,11 @@ class ThrottleMpc:
         Road grade [rad] (a constant or a function of time), previewed.
     shift, lockup, calibration
         Gear schedule, lock-up schedule (``None``: always open) and the ECU.
+    guard
+        The drivability gate of the schedules' requests (default:
+        :meth:`ShiftGuard.from_parameters` of the parameters).
+    initial_gear
+        Gear the plant starts in (:meth:`reset` returns to it).
     estimator
         ``model -> StateEstimator`` (default full-state feedback).
     driver_gains
@@ -93,6 +103,8 @@ class ThrottleMpc:
     calibration: EngineCalibration = field(default_factory=EngineCalibration)
     estimator: Callable[[ControlModel], StateEstimator] = FullStateFeedback
     driver_gains: DriverGains = field(default_factory=DriverGains)
+    guard: ShiftGuard | None = None
+    initial_gear: int = 1
 
     def __post_init__(self) -> None:
         from ptctrl.powertrain import default_parameters
@@ -100,6 +112,9 @@ class ThrottleMpc:
         self._params = dict(default_parameters(overrides=dict(self.params or {})))
         road = RoadLoad.from_parameters(self._params)
         self.driver = Driver(self.cycle, road.m, (road.f0, road.f2), self.driver_gains)
+        if self.guard is None:
+            self.guard = ShiftGuard.from_parameters(self._params)
+        self.schedules = GuardedSchedules(self.shift, self.lockup, self.guard, LockupCommand())
         self.receding_horizon = RecedingHorizon(self._params, self.problem, self.estimator)
         # compile the open-converter problem now, not in the loop
         self.receding_horizon.variant("open")
@@ -109,6 +124,7 @@ class ThrottleMpc:
     @property
     def measurements(self) -> tuple[str, ...]:
         names = {"vehicle.v", "engine.T_m", *EngineCalibration.measurements}
+        names.update(LockupCommand.measurements)
         for v in ("open", "locked"):
             names.update(self.receding_horizon.variant(v).estimator.measurements)
         return tuple(sorted(names))
@@ -120,19 +136,16 @@ class ThrottleMpc:
 
     def reset(self, t0: float) -> None:
         self.driver.reset()
-        self.shift.reset(1)
-        if self.lockup is not None:
-            self.lockup.reset()
+        self.schedules.reset(self.initial_gear)
         self.receding_horizon.reset()
-        self._shift_t = -1e9
         self.solves = 0
 
     def step(self, t: float, y: Mapping[str, float]) -> Action:
         v = float(y["vehicle.v"])
-        modes, self._shift_t = schedule_modes(self.shift, self.lockup, t, v, self._shift_t)
-        locked = self.lockup is not None and self.lockup.engaged
+        modes, capacity = self.schedules.step(t, v, y)
+        locked = self.schedules.command.state == "locked"  # the control model's variant
         driver_pedals = self.driver.pedals(t, v)
-        info: dict[str, Any] = {"gear": self.shift.gear, "lockup": locked}
+        info: dict[str, Any] = {"gear": self.schedules.gear, "lockup": locked}
         v_ref_now = float(self.cycle.speed_at(t))
         v_ref_next = float(self.cycle.speed_at(t + 1.0))
         if v_ref_now < HOLD_SPEED and v_ref_next < HOLD_SPEED and v < 0.5:
@@ -145,11 +158,8 @@ class ThrottleMpc:
         inputs = {
             "brake.command": float(brake),
             **self.calibration.engine_inputs(float(throttle), y),
+            "converter.lockup_capacity": capacity,
         }
-        if self.lockup is not None:
-            inputs["converter.lockup_capacity"] = self.lockup.capacity if locked else 0.0
-        else:
-            inputs["converter.lockup_capacity"] = 0.0
         info["fallbacks"] = dict(self.fallbacks)
         return Action(inputs, modes, info)
 
@@ -161,8 +171,8 @@ class ThrottleMpc:
         N, dt = tr.N, self.problem.sample_time
         times = t + dt * np.arange(N + 1)
         v_ref = np.asarray(self.cycle.speed_at(times), float)
-        gears = predicted_gears(self.shift, self.shift.gear, v_ref)
-        gears[0] = self.shift.gear
+        gears = predicted_gears(self.shift, self.schedules.gear, v_ref)
+        gears[0] = self.schedules.gear
         P = np.empty((N + 1, tr.nP))
         T_m = float(y["engine.T_m"])
         for k in range(N + 1):
