@@ -40,7 +40,8 @@ def register_closed_loop(sub: argparse._SubParsersAction) -> None:
         "closed-loop",
         help="controllers compared in closed loop on a drive cycle",
         description="Drive a cycle (segment) with each controller on the nonlinear powertrain "
-        "and write the comparison report.",
+        "and write the comparison report. With --start where the trace moves, every car "
+        "starts in the trimmed steady state at the trace's speed there.",
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -82,12 +83,22 @@ def _run(args: argparse.Namespace) -> int:
     robustness = RobustnessResult.load(args.robustness) if args.robustness else None
     # the default duration ends at the end of a shorter cycle; a given one must fit
     duration = DEFAULT_DURATION if args.duration is None else args.duration
-    cycle = cycle_segment(load_cycle(args.cycle), args.start, duration, clip=args.duration is None)
+    full = load_cycle(args.cycle)
+    cycle = cycle_segment(full, args.start, duration, clip=args.duration is None)
     params = parameter_overrides(args)
     runs = {}
     for name in args.controllers:
         print(f"{name} on {cycle.name} ...", flush=True)
-        runs[name] = run_closed_loop(name, cycle, params=params, dt=0.1)
+        # a --start runs from the trace's state there (trimmed where it moves), over the
+        # same segment, as 'ptctrl closed-loop --start' does
+        runs[name] = run_closed_loop(
+            name,
+            full if args.start else cycle,
+            params=params,
+            dt=0.1,
+            start=args.start or None,
+            duration=cycle.duration if args.start else None,
+        )
     path = write_closed_loop_report(
         runs,
         args.out,

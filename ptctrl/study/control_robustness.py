@@ -18,7 +18,9 @@ grade
 mass
     The same segment with the vehicle mass −20 % and +20 %, known to the controllers.
 mid-start
-    60 s of UDDS, HWFET and WLTC from a time where the trace is moving (86–95 km/h).
+    60 s of UDDS, HWFET and WLTC from a time where the trace is moving (86–95 km/h): the
+    car starts in the trimmed steady state there, in the gear of the controller's
+    baseline schedule (:func:`~ptctrl.evaluation.runner.run_closed_loop` ``start``).
 
 A run that raises is recorded as aborted (its row says why) and the study goes on; the
 goal is none. Each row has fuel [g], fuel against ``production`` and against ``thesis``
@@ -119,6 +121,7 @@ COLUMNS = (
     "locked_margin_rpm",
     "overlap_fraction",
     "infeasible_time_s",
+    "start_error_kmh",
     "cpu_step_p50_ms",
     "cpu_step_p99_ms",
     "fallbacks",
@@ -135,6 +138,7 @@ COLUMN_NOTES = {
     "(negative: lugging; empty: never locked) [rpm]",
     "overlap_fraction": "fraction of the samples with throttle and brake both applied [1]",
     "infeasible_time_s": "time the trace asked more than the car could give [s]",
+    "start_error_kmh": "largest speed error over the first 2 s of the run [km/h]",
     "cpu_step_p50_ms": "CPU time (process_time) of the controller step, median [ms]",
     "cpu_step_p99_ms": "CPU time of the controller step, 99th percentile [ms]",
     "run_cpu_s": "CPU time of the whole run, plant included [s]",
@@ -180,7 +184,10 @@ class RobustnessCase:
     trace
         A standard cycle (:func:`~ptctrl.cycles.load_cycle`) or a name in :data:`SYNTHETIC`.
     start_s
-        Start time in the trace [s].
+        Start time in the trace [s]. Where the trace moves there, the car starts in the
+        trimmed steady state at the trace's speed and acceleration
+        (:func:`~ptctrl.evaluation.runner.run_closed_loop` ``start``); where it is at
+        rest, at a standstill.
     duration_s
         Length driven [s]; ``None``: to the end of the trace.
     grade_pct
@@ -200,9 +207,14 @@ class RobustnessCase:
     mass_factor: float = 1.0
     controllers: tuple[str, ...] | None = None
 
+    def full_trace(self) -> DriveCycle:
+        """The whole trace the case is cut from."""
+        return SYNTHETIC[self.trace]() if self.trace in SYNTHETIC else load_cycle(self.trace)
+
     def cycle(self) -> DriveCycle:
-        """The trace driven: the segment from ``start_s``, re-timed to start at 0."""
-        full = SYNTHETIC[self.trace]() if self.trace in SYNTHETIC else load_cycle(self.trace)
+        """The trace driven: the segment from ``start_s``, re-timed to start at 0 (what
+        the run and its KPIs cover)."""
+        full = self.full_trace()
         if self.start_s == 0.0 and self.duration_s is None:
             return full
         duration = full.duration - self.start_s if self.duration_s is None else self.duration_s
@@ -345,10 +357,19 @@ def run_case(
     cycle = case.cycle()
     base = _case_columns(case, controller, cycle)
     values = case.parameters(default_parameters(overrides=dict(params or {})))
+    # from start_s: the runner's start (a trimmed state where the trace moves, a
+    # standstill where it is at rest) on the whole trace, over the same segment
+    from_start = case.start_s > 0.0
     start = time.process_time()
     try:
         run = run_closed_loop(
-            controller, cycle, params=values, grade=grade_rad(case.grade_pct), dt=dt
+            controller,
+            case.full_trace() if from_start else cycle,
+            params=values,
+            grade=grade_rad(case.grade_pct),
+            dt=dt,
+            start=case.start_s if from_start else None,
+            duration=cycle.duration if from_start else None,
         )
     except Exception as exc:  # recorded as an aborted run: the study goes on
         if interrupt_seen():  # the failure a Ctrl-C caused inside a solver
@@ -356,9 +377,22 @@ def run_case(
         row = _aborted_row(base, exc)
         row["run_cpu_s"] = time.process_time() - start
         return row, None
-    row = base | _kpi_row(run.kpis, cycle)
+    row = base | _kpi_row(run.kpis, cycle) | {"start_error_kmh": _start_error_kmh(run, cycle)}
     row.update(aborted=False, error="", run_cpu_s=time.process_time() - start)
     return row, run
+
+
+#: Window after the start over which the start's speed error is taken [s] (issue 15: a
+#: mid-cycle start is within 1 km/h of the trace over its first 2 s).
+START_WINDOW_S = 2.0
+
+
+def _start_error_kmh(run: Any, cycle: DriveCycle) -> float:
+    """Largest |trace − vehicle| speed over the first :data:`START_WINDOW_S` [km/h]."""
+    res = run.run.result
+    first = np.asarray(res.t) <= START_WINDOW_S + 1e-9
+    error = np.asarray(cycle.speed_at(res.t[first])) - np.asarray(res["vehicle.v"])[first]
+    return float(3.6 * np.max(np.abs(error)))
 
 
 def _with_references(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -439,7 +473,8 @@ class RobustnessResult:
             ``violations_by_controller`` (total over its completed runs),
             ``reversals_total``, ``overlap_max`` (largest overlap fraction),
             ``locked_margin_min_rpm`` (least locked-converter engine speed above the
-            gear's floor over the suite; NaN: never locked) and the verdicts
+            gear's floor over the suite; NaN: never locked), ``mid_start_error_max_kmh``
+            (largest speed error over the first 2 s of the mid-cycle starts) and the verdicts
             ``no_aborted_run``, ``no_violation``, ``overlap_le_limit``, ``no_reversal``.
         """
         done = [r for r in self.rows if not r["aborted"]]
@@ -451,6 +486,7 @@ class RobustnessResult:
         overlap_max = max(overlaps) if overlaps else math.nan
         reversals = int(sum(r["viol_reversal"] for r in done))
         margins = [m for r in done if math.isfinite(m := float(r["locked_margin_rpm"]))]
+        starts = [r["start_error_kmh"] for r in done if r["kind"] == "mid-start"]
         return {
             "runs": len(self.rows),
             "aborted_runs": len(self.aborted),
@@ -459,6 +495,7 @@ class RobustnessResult:
             "reversals_total": reversals,
             "overlap_max": overlap_max,
             "locked_margin_min_rpm": min(margins) if margins else math.nan,
+            "mid_start_error_max_kmh": max(starts) if starts else math.nan,
             "no_aborted_run": not self.aborted,
             "no_violation": all(v == 0 for v in by_ctrl.values()),
             "overlap_le_limit": bool(overlap_max <= OVERLAP_LIMIT),
@@ -472,20 +509,20 @@ class RobustnessResult:
             "case", "controller", "fuel [g]", "fuel vs production [%]",
             "fuel vs thesis [%]", "speed RMS [km/h]", "distance error [%]", "shifts",
             "jerk RMS [m/s³]", "violations", "locked margin [rpm]", "overlap [%]",
-            "infeasible [s]",
+            "infeasible [s]", "start error 2 s [km/h]",
             "CPU/step p50 [ms]", "CPU/step p99 [ms]", "aborted",
         ]  # fmt: skip
         rows: list[list[object]] = []
         for r in self.rows:
             if r["aborted"]:
-                rows.append([r["case"], r["controller"], *["—"] * 13, "yes: " + r["error"]])
+                rows.append([r["case"], r["controller"], *["—"] * 14, "yes: " + r["error"]])
                 continue
             rows.append([
                 r["case"], r["controller"], r["fuel_g"], r["fuel_vs_production_pct"],
                 r["fuel_vs_thesis_pct"], r["speed_rms_error_kmh"], r["distance_error_pct"],
                 r["shifts"], r["jerk_rms_m_s3"], r["violations_total"],
                 r["locked_margin_rpm"], 100.0 * r["overlap_fraction"], r["infeasible_time_s"],
-                r["cpu_step_p50_ms"], r["cpu_step_p99_ms"], "no",
+                r["start_error_kmh"], r["cpu_step_p50_ms"], r["cpu_step_p99_ms"], "no",
             ])  # fmt: skip
         return header, rows
 
@@ -515,6 +552,11 @@ class RobustnessResult:
             "least locked-converter engine speed above the gear's floor: "
             + (f"{margin:+.0f} rpm" if math.isfinite(margin) else "never locked"),
         ]
+        if math.isfinite(a["mid_start_error_max_kmh"]):
+            lines.append(
+                "largest speed error over the first 2 s of a mid-cycle start: "
+                f"{a['mid_start_error_max_kmh']:.2f} km/h"
+            )
         if self.quick:
             lines.append("quick suite: short segments and the baselines only, not the acceptance")
         return lines + list(self.notes)

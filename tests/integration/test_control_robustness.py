@@ -7,6 +7,7 @@ and its acceptance points (issue 15) are in the slow selection.
 import json
 import math
 
+import numpy as np
 import pytest
 
 from ptctrl.evaluation.registry import CONTROLLERS as REGISTRY
@@ -26,12 +27,13 @@ pytestmark = pytest.mark.integration
 CASES = (
     RobustnessCase("udds[15+20s]", "standard", "udds", 15.0, 20.0),
     RobustnessCase("grade+4%", "grade", "udds", 15.0, 20.0, grade_pct=4.0, mass_factor=1.2),
+    RobustnessCase("udds@250s", "mid-start", "udds", 250.0, 10.0),
 )
 
 
 @pytest.fixture(scope="module")
 def small():
-    """Two short cases × thesis and production, with the runs' own KPIs kept aside."""
+    """Three short cases × thesis and production, with the runs kept aside."""
     runs = {}
 
     def keep(case, controller, row, run):
@@ -45,7 +47,7 @@ def test_table_has_every_column_and_a_row_per_case_and_controller(small):
     result, _ = small
     df = result.to_dataframe()
     assert tuple(df.columns) == COLUMNS
-    assert len(df) == 4
+    assert len(df) == 6
     assert set(zip(df["case"], df["controller"], strict=True)) == {
         (c.name, n) for c in CASES for n in ("thesis", "production")
     }
@@ -74,6 +76,10 @@ def test_rows_are_the_kpis_and_the_ratios_say_what_they_compare(small):
         thesis = runs[(case, "thesis")][1].kpis.fuel_g
         assert row["fuel_vs_production_pct"] == pytest.approx(100.0 * (k.fuel_g / prod - 1.0))
         assert row["fuel_vs_thesis_pct"] == pytest.approx(100.0 * (k.fuel_g / thesis - 1.0))
+        t, v = run.run.result.t, run.run.result["vehicle.v"]
+        first = t <= 2.0
+        error = 3.6 * np.abs(trace.speed_at(t[first]) - v[first])
+        assert row["start_error_kmh"] == pytest.approx(error.max(), rel=1e-12)
     # a reference against itself is 0 exactly
     assert result.row("grade+4%", "production")["fuel_vs_production_pct"] == 0.0
     assert result.row("grade+4%", "thesis")["fuel_vs_thesis_pct"] == 0.0
@@ -85,6 +91,17 @@ def test_the_case_data_reaches_the_plant(small):
     for c in ("thesis", "production"):
         flat, hill = result.row("udds[15+20s]", c), result.row("grade+4%", c)
         assert hill["fuel_g"] > 1.2 * flat["fuel_g"], c
+
+
+def test_a_mid_cycle_start_begins_on_the_trace(small):
+    """From UDDS 250 s (90 km/h) the car starts trimmed at the trace's speed: within
+    1 km/h over the first 2 s (issue 15), where a standstill start is 90 km/h behind."""
+    result, runs = small
+    for c in ("thesis", "production"):
+        row = result.row("udds@250s", c)
+        assert row["start_error_kmh"] < 1.0, c
+        assert row["trace"] == "udds[250+10s]"
+        assert runs[("udds@250s", c)][1].run.result["vehicle.v"][0] * 3.6 > 85.0
 
 
 def test_an_exception_is_an_aborted_row_and_the_study_goes_on(monkeypatch):
@@ -124,7 +141,7 @@ def test_the_result_round_trips_through_its_files(small, tmp_path):
     assert "lockup_engagement" in md
     csv_text = result.write_csv(tmp_path / "r.csv").read_text().splitlines()
     assert csv_text[0].split(",") == list(COLUMNS)
-    assert len(csv_text) == 5
+    assert len(csv_text) == 7
 
 
 def test_beyond_acceleration_trace_asks_more_than_the_car_gives():

@@ -62,3 +62,14 @@ def test_closed_loop_report_names_a_folder_without_a_study(tmp_path, capsys):
     assert f"--robustness {tmp_path}" in err
     assert "robustness.json" in err
     assert not (tmp_path / "o" / "index.html").exists()
+
+
+def test_closed_loop_report_starts_where_the_trace_moves(tmp_path):
+    """--start 250 (UDDS at 90 km/h): the car starts trimmed at the trace's speed, so the
+    largest error over 5 s stays below 1 km/h (from a standstill it would be 90 km/h)."""
+    out = tmp_path / "cl"
+    args = ["report", "closed-loop", "--start", "250", "--duration", "5"]
+    assert main([*args, "--controllers", "thesis", "--out", str(out)]) == 0
+    kpis = json.loads((out / "kpis.json").read_text())["thesis"]
+    assert kpis["cycle"] == "udds[250+5s]"
+    assert kpis["speed_max_error_kmh"] < 1.0
