@@ -24,13 +24,13 @@ examples:
   ptctrl report closed-loop --out out/closed-loop
   ptctrl report closed-loop --cycle wltc --start 0 --duration 300 --controllers baseline \\
       throttle-mpc --out /tmp/cl
-  ptctrl study run control-robustness --out out/robustness
-  ptctrl report closed-loop --controllers thesis production --robustness out/robustness \\
-      --out out/closed-loop
+  ptctrl report closed-loop --start 250 --duration 60 --controllers thesis production \\
+      --out /tmp/cl-moving
 
 The folder gets index.html (KPI table, drivability violations by kind, speed/gear/throttle/
-engine-speed traces, histogram of controller step times; with --robustness, the study's
-tables and figures) and kpis.json.
+engine-speed traces, histogram of controller step times) and kpis.json. --robustness DIR
+adds the tables and figures of a control-robustness study written to DIR by
+'ptctrl study run control-robustness --out DIR'.
 """
 
 

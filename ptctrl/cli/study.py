@@ -15,6 +15,7 @@ examples:
   ptctrl study list
   ptctrl study run tc-sensitivity --out out/tc-sensitivity
   ptctrl study run tc-dyno --quick --out /tmp/dyno --set converter.A=0.0105
+  ptctrl study run control-robustness --quick --out /tmp/robustness
 """
 
 
