@@ -3,12 +3,12 @@ slip-controlled lock-up, all within the drivability constraints (issue 15).
 
 What a current 4-speed TCU calibration does, in contrast to the thesis' Table 3.3
 schedule (:class:`~ptctrl.controllers.baseline.BaselineController`, speed thresholds only,
-one-step lock-up above 55 km/h): the shift points move with the accelerator pedal (early
+lock-up above 55 km/h): the shift points move with the accelerator pedal (early
 upshifts at a light pedal, late ones at a heavy pedal), the downshift lines lie below the
 upshift lines (hysteresis), a pedal at the floor drops as many gears as the engine speed
 allows (kickdown), and the converter locks in 3rd and 4th as soon as the locked engine
-speed clears the constraint set's lugging limit, closing the slip with a ramped clutch
-capacity. The driver (:class:`~ptctrl.controllers.driver.Driver`, with the plant's road
+speed clears the constraint set's lugging limit, closing the slip under slip control. The
+driver (:class:`~ptctrl.controllers.driver.Driver`, with the plant's road
 load as feed-forward) and the engine calibration are the thesis baseline's, so a
 comparison of the two measures the transmission control alone.
 
