@@ -518,11 +518,11 @@ class QuasiStaticPowertrain:
         w_lock = w_t
         # open: pump speed for the turbine torque, and the closed-throttle (or idle) speed
         # (the bisection only where the converter is open: half the work of a stage table)
-        w_req, w_closed = w_t.copy(), w_t.copy()
+        w_req, w_closed = np.array(w_t, float), np.array(w_t, float)
         open_ = ~locked
         if np.any(open_):
             w_req[open_], w_closed[open_] = self._open_speeds(
-                w_t[open_], tau_t[open_], inertia[open_]
+                w_req[open_], np.asarray(tau_t)[open_], np.asarray(inertia)[open_]
             )
         w_open = np.maximum(w_req, w_closed)
         w_e = np.where(locked, w_lock, w_open)
@@ -595,8 +595,21 @@ class QuasiStaticPowertrain:
         step, gear − 1, lock-up (0 open, 1 engaged).
         """
         v = np.asarray(speeds, float)
-        v_mid = 0.5 * (v[1:] + v[:-1])[:, None, None]
-        acc = (np.diff(v) / dt)[:, None, None]
+        return self.step_table(v[:-1], v[1:], dt, grade)
+
+    def step_table(
+        self,
+        v_start: np.ndarray,
+        v_end: np.ndarray,
+        dt: float = 1.0,
+        grade: float | np.ndarray = 0.0,
+    ) -> OperatingPoints:
+        """Operating points of steps from ``v_start`` to ``v_end`` [m/s] (``(n,)`` each,
+        ``dt`` long), for every gear and lock-up: shape ``(n, 4, 2)`` as
+        :meth:`stage_table` (which is this on consecutive speeds)."""
+        v0, v1 = np.asarray(v_start, float), np.asarray(v_end, float)
+        v_mid = 0.5 * (v0 + v1)[:, None, None]
+        acc = ((v1 - v0) / dt)[:, None, None]
         gear = np.arange(1, N_GEARS + 1)[None, :, None]
         locked = np.array([False, True])[None, None, :]
         return self.operating_points(v_mid, acc, gear, locked, grade)

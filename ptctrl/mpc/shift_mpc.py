@@ -77,6 +77,7 @@ from ptctrl.sim.closed_loop import Action
 __all__ = [
     "WEIGHTS",
     "GearPlan",
+    "PreviewCosts",
     "ShiftMpc",
     "ShiftMpcSettings",
     "plan_gears",
@@ -179,6 +180,7 @@ def plan_gears(
     max_shifts: int = 2,
     shift_now: bool = True,
     grade: float = 0.0,
+    stages: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> GearPlan:
     """Cheapest admissible gear and lock-up sequence over a preview (exact).
 
@@ -199,14 +201,20 @@ def plan_gears(
         Whether stage 0 may change gear (not during the dwell after a shift).
     grade
         Road grade [rad].
+    stages
+        The stage costs and the saturation mask of ``speeds`` (``(H, 8)`` each, as
+        :func:`~ptctrl.mpc.dp.stage_costs` gives them), if already known
+        (:class:`PreviewCosts`).
 
     The states and shifts obey the model's drivability constraint set
     (``model.constraints``); a stage beyond the car's limits is saturated
     (:func:`~ptctrl.mpc.dp.stage_costs`), so a plan always exists.
     """
     v = np.asarray(speeds, float)
-    op = model.stage_table(v, costs.dt, grade)
-    stage, _, beyond = stage_costs(model, op, costs.dt)
+    if stages is None:
+        stage, _, beyond = stage_costs(model, model.stage_table(v, costs.dt, grade), costs.dt)
+    else:
+        stage, beyond = stages
     w_t = model.turbine_speed(v[:-1, None], np.arange(1, N_GEARS + 1)[None, :])
     trans = transition_costs(costs, w_t, model.constraints)
     if not shift_now:
@@ -218,6 +226,55 @@ def plan_gears(
     states = path % N_STATES
     infeasible = beyond[np.arange(states.size), states]
     return GearPlan(states // 2 + 1, (states % 2).astype(bool), cost, infeasible)
+
+
+class PreviewCosts:
+    """Stage costs of the gear plan's preview, each stage of the trace computed once.
+
+    Stage ``k ≥ 1`` of the preview at time ``t`` runs between two points of the trace,
+    ``t + k·dt`` and ``t + (k + 1)·dt``, and is the same stage for every sample that sees
+    it; only stage 0 starts from the measured speed. The rows are kept by their start time,
+    so a sample evaluates the quasi-static model on stage 0 and the stage that entered the
+    preview (2 rows instead of ``H``, the same numbers as :func:`plan_gears` computes from
+    the speeds).
+
+    Parameters
+    ----------
+    model
+        Quasi-static model.
+    dt
+        Stage length [s].
+    grade
+        Road grade [rad] (constant).
+    """
+
+    def __init__(self, model: QuasiStaticPowertrain, dt: float, grade: float = 0.0) -> None:
+        self.model, self.dt, self.grade = model, float(dt), float(grade)
+        self.rows: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def reset(self) -> None:
+        self.rows.clear()
+
+    def __call__(self, t: float, speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(cost, infeasible)``, ``(H, 8)`` each, of the preview at ``t`` [s] over
+        ``speeds`` (``(H + 1,)`` [m/s], the first the measured one, then the trace at
+        ``t + k·dt``)."""
+        v = np.asarray(speeds, float)
+        H = v.size - 1
+        keys = [round((t + self.dt * k) * 1e6) for k in range(H)]  # start times [µs]
+        new = [k for k in range(1, H) if keys[k] not in self.rows]
+        rows = np.array([0, *new])
+        op = self.model.step_table(v[rows], v[rows + 1], self.dt, self.grade)
+        cost, _, beyond = stage_costs(self.model, op, self.dt)
+        for j, k in enumerate(new, start=1):
+            self.rows[keys[k]] = (cost[j], beyond[j])
+        if len(self.rows) > 4 * H:  # forget the stages the preview has left
+            self.rows = {key: r for key, r in self.rows.items() if key >= keys[0]}
+        out_cost, out_beyond = np.empty((H, N_STATES)), np.empty((H, N_STATES), bool)
+        out_cost[0], out_beyond[0] = cost[0], beyond[0]
+        for k in range(1, H):
+            out_cost[k], out_beyond[k] = self.rows[keys[k]]
+        return out_cost, out_beyond
 
 
 class ShiftMpc:
@@ -298,6 +355,7 @@ class ShiftMpc:
         self.lockup = lockup or LockupCommand(converter=self.qs.converter)
         self.replay = replay
         self.guard = guard or ShiftGuard.from_parameters(self._params, self.qs.constraints)
+        self.preview = PreviewCosts(self.qs, self.settings.costs.dt, self.grade)
         self.initial_gear = int(initial_gear)
         self._gears = [gear_parameters(self._params, g) for g in range(1, N_GEARS + 1)]
         self.receding_horizon = RecedingHorizon(self._params, self.problem)
@@ -326,6 +384,7 @@ class ShiftMpc:
         self.schedule.reset(self.initial_gear)
         self.lockup.reset()
         self.guard.reset(self.initial_gear)
+        self.preview.reset()
         self.gear = self.initial_gear
         self.receding_horizon.reset()
         self._gear_fallbacks = 0
@@ -401,6 +460,7 @@ class ShiftMpc:
                 max_shifts=st.max_shifts,
                 shift_now=self.guard.may_shift(t),
                 grade=self.grade,
+                stages=self.preview(t, speeds),
             )
         except PtctrlError:
             self._gear_fallbacks += 1

@@ -37,6 +37,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ptctrl.buffered import BufferedFunction
 from ptctrl.cache import shared_library_function
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.derivatives import nlp_derivatives, structure
@@ -242,6 +243,10 @@ class RtiSolver(MpcSolver):
         N, nX, nU, nh = tr.N, tr.nX, tr.nU, tr.nh
         stage_jac = shared_library_function(tr.stage_jac) if jit else tr.stage_jac
         self._jac = stage_jac.map(N)
+        # the same function on numpy memory: no DM conversion of its 3 inputs and 8
+        # outputs (about a fifth of a real-time iteration's CPU time)
+        self._jac_buffered = BufferedFunction(self._jac)
+        self._jac_shapes = [self._jac.size_out(j) for j in range(self._jac.n_out())]
         self._term = shared_library_function(tr.terminal_jac) if jit else tr.terminal_jac
         stage = shared_library_function(tr.stage) if jit else tr.stage
         self._stage = stage.map(N)
@@ -269,7 +274,14 @@ class RtiSolver(MpcSolver):
         nV = nX + nU
         V = w[: N * nV].reshape(N, nV).T
         P = tr.stage_parameters(p)
-        Xn, h, r, c, JF, Jh, Jr, Jc = (np.array(o) for o in self._jac(V[:nX], V[nX:], P[:N].T))
+        flat = self._jac_buffered(
+            V[:nX].ravel(order="F"),
+            V[nX:].ravel(order="F"),
+            P[:N].ravel(),  # P[:N].T, F
+        )
+        Xn, h, r, c, JF, Jh, Jr, Jc = (
+            o.reshape(shape, order="F") for o, shape in zip(flat, self._jac_shapes, strict=True)
+        )
         rN, JrN = (np.array(o) for o in self._term(w[tr.x_slice(N)], P[N]))
         Jr3 = Jr.reshape(Jr.shape[0], N, nV)
         HB = np.einsum("rki,rkj->kij", Jr3, Jr3)

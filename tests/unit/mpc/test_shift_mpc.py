@@ -130,3 +130,22 @@ def test_nlp_method_reuses_the_winning_solve_for_the_pedals(model):
     assert all(i["success"] for i in reused)
     assert sum(ctrl.fallbacks.values()) == 0
     assert run.kpis.speed_max_error_kmh < 5.0
+
+
+def test_preview_costs_equal_the_full_stage_table(model):
+    """The cached preview rows give the plans and costs of the full stage table."""
+    cycle = load_cycle("udds").segment(0.0, 120.0)
+    preview = shift_mpc.PreviewCosts(model, 1.0)
+    for n in range(150, 450, 7):  # samples 0.7 s apart: rows are reused and added
+        t = 0.1 * n
+        speeds = np.asarray(cycle.speed_at(t + np.arange(31.0)), float)
+        speeds[0] *= 0.97  # the measured speed differs from the trace
+        full = plan_gears(model, speeds, 2, False, DpSettings())
+        cached = plan_gears(model, speeds, 2, False, DpSettings(), stages=preview(t, speeds))
+        assert np.array_equal(full.gear, cached.gear)
+        assert np.array_equal(full.lockup, cached.lockup)
+        assert cached.cost == pytest.approx(full.cost, rel=1e-12)
+    # rows the preview has left are forgotten
+    later = np.asarray(cycle.speed_at(100.0 + np.arange(31.0)), float)
+    preview(100.0, later)
+    assert min(preview.rows) >= round(100.0 * 1e6)
