@@ -145,6 +145,9 @@ class NlpSolver(MpcSolver):
     ) -> None:
         super().__init__(tr)
         self.name = plugin
+        #: the plugin's settings as given (tolerances, iterations, warm start), without the
+        #: derivative functions: what a peer tool solving the same problem is given too
+        self.options: dict[str, Any] = dict(opts)
         d = nlp_derivatives(tr, jit=jit)
         accepted = _USER_DERIVATIVES.get(plugin, {})
         opts = {**{k: getattr(d, field) for k, field in accepted.items()}, **opts}
