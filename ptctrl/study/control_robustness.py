@@ -70,14 +70,17 @@ if TYPE_CHECKING:
     from ptctrl.evaluation.kpi import MpcKpis
 
 __all__ = [
+    "BASELINES",
     "COLUMNS",
     "CONTROLLERS",
     "DT",
+    "FULL_CYCLE_CONTROLLERS",
     "OVERLAP_LIMIT",
     "STUDY",
     "RobustnessCase",
     "RobustnessResult",
     "beyond_acceleration_trace",
+    "run_case",
     "run_robustness",
     "suite",
 ]
@@ -626,7 +629,8 @@ class RobustnessResult:
             fig, ax = plt.subplots(1, 2, figsize=(13, 5.0), width_ratios=(1.4, 1.0))
             total = self._values("violations_total")
             aborted = self._aborted_mask()
-            ax[0].imshow(np.nan_to_num(total), cmap="Reds", aspect="auto", vmin=0.0,
+            cmap = plt.get_cmap("Reds").with_extremes(bad="0.85")  # grey: not run
+            ax[0].imshow(np.ma.masked_invalid(total), cmap=cmap, aspect="auto", vmin=0.0,
                          vmax=max(1.0, float(np.nanmax(total, initial=0.0))))  # fmt: skip
             for (i, j), v in np.ndenumerate(total):
                 text = "abort" if aborted[i, j] else ("" if np.isnan(v) else f"{v:.0f}")
@@ -636,7 +640,7 @@ class RobustnessResult:
             ax[0].set_yticks(range(len(self.cases)), [c.name for c in self.cases], fontsize=8)
             ax[0].set_xlabel("controller")
             ax[0].set_ylabel("case")
-            ax[0].set_title("drivability violations per run")
+            ax[0].set_title("drivability violations per run (grey: not run)")
             _, rows = self.violation_table()
             bottom = np.zeros(len(rows))
             for k, kind_name in enumerate(VIOLATION_KINDS):
@@ -757,6 +761,8 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         if not math.isfinite(v):
             return "n/a"
+        if abs(v) < 1e-9:  # round-off of a quantity of order 1 (an error of 1e-17 km/h)
+            return "0"
         return f"{v:.3g}" if abs(v) < 10 else f"{v:.1f}"
     return str(v)
 
