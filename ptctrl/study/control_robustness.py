@@ -134,7 +134,8 @@ COLUMNS = (
 
 #: What each column holds (units), for the tables' notes and the docs.
 COLUMN_NOTES = {
-    "fuel_vs_production_pct": "100·(fuel_g / fuel_g of production on the same case − 1) [%]",
+    "fuel_vs_production_pct": "100·(fuel_g / fuel_g of production on the same case − 1) [%]; "
+    "a saving only at equal tracking (compare speed RMS and distance error)",
     "fuel_vs_thesis_pct": "100·(fuel_g / fuel_g of thesis on the same case − 1) [%]",
     "distance_error_pct": "100·(distance driven / distance of the trace − 1) [%]",
     "locked_margin_rpm": "least locked-converter engine speed above the gear's floor "

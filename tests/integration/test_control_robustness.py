@@ -123,6 +123,29 @@ def test_an_exception_is_an_aborted_row_and_the_study_goes_on(monkeypatch):
     assert any("1 aborted" in line for line in result.findings())
 
 
+def test_ctrl_c_stops_the_study_even_when_a_solver_turns_it_into_a_failure(monkeypatch):
+    """A Ctrl-C that a solver ate and reported as a failed run is not an aborted run: the
+    study stops with KeyboardInterrupt (as 'ptctrl' then exits 130)."""
+    import os
+    import signal
+
+    from ptctrl.progress import interruptible
+
+    def eats_ctrl_c(ctx):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+        except KeyboardInterrupt:  # what CasADi does: a failed solve instead
+            raise RuntimeError("User_Requested_Stop") from None
+        raise AssertionError("no SIGINT")
+
+    monkeypatch.setitem(REGISTRY, "eats-ctrl-c", eats_ctrl_c)
+    case = RobustnessCase("udds[15+5s]", "standard", "udds", 15.0, 5.0)
+    seen = []
+    with pytest.raises(KeyboardInterrupt), interruptible():
+        run_robustness([case], ("eats-ctrl-c", "thesis"), on_run=lambda *a: seen.append(a))
+    assert seen == []  # stopped at the first run, nothing recorded
+
+
 def test_the_result_round_trips_through_its_files(small, tmp_path):
     result, _ = small
     (tmp_path / "robustness.json").write_text(json.dumps(result.to_json()))
