@@ -167,6 +167,17 @@ def test_the_result_round_trips_through_its_files(small, tmp_path):
     assert len(csv_text) == 7
 
 
+def test_the_dp_saturates_on_a_trace_beyond_the_car_instead_of_aborting():
+    """Issue 15: 'no feasible gear sequence' ended the DP's runs on such a trace; now the
+    run completes, falls behind (infeasible time) and keeps every constraint."""
+    case = RobustnessCase("beyond", "beyond-acceleration", "beyond-acceleration-short")
+    row = run_robustness([case], ("dp",)).row("beyond", "dp")
+    assert not row["aborted"], row["error"]
+    assert row["infeasible_time_s"] > 2.0
+    assert row["violations_total"] == 0
+    assert row["distance_error_pct"] < -5.0  # it could not follow: behind the trace
+
+
 def test_beyond_acceleration_trace_asks_more_than_the_car_gives():
     trace = beyond_acceleration_trace()
     accel = trace.acceleration_at(2.5, window=1.0)
