@@ -40,6 +40,7 @@ study ``mpc-cycles`` reports it per cycle.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
@@ -160,6 +161,23 @@ def transition_costs(
     """
     c = constraints or DrivabilityConstraints.default()
     w = np.asarray(turbine_speeds, float)
+    base = _switching_base(settings)
+    w_to = w[:, _G_TO - 1]  # (K, 8, 8) turbine speed the shift lands at
+    dw = np.abs(w[:, _G_FROM - 1] - w_to)
+    speed_bad = (_UPSHIFT & (w_to < c.w_upshift_min)) | (_DOWNSHIFT & (w_to > c.w_downshift_max))
+    return np.where(speed_bad, np.inf, base + settings.jerk_weight_g * dw)
+
+
+#: Gear of the previous (row) and the next (column) state of a switch, and its direction.
+_G_FROM = (np.arange(N_STATES) // 2 + 1)[:, None] + np.zeros((1, N_STATES), int)
+_G_TO = _G_FROM.T.copy()
+_UPSHIFT, _DOWNSHIFT = _G_TO > _G_FROM, _G_TO < _G_FROM
+
+
+@functools.lru_cache(maxsize=16)
+def _switching_base(settings: DpSettings) -> np.ndarray:
+    """``(8, 8)`` switching costs without the speed-dependent terms [g] (``inf``:
+    forbidden by ``settings``); computed once per settings (the planner's hot path)."""
     s = np.arange(N_STATES)
     g, lk = _gear_of(s), _locked_of(s)
     g_from, g_to = g[:, None], g[None, :]
@@ -169,13 +187,9 @@ def transition_costs(
     )
     forbidden = (shift & lk[None, :]) | (np.abs(g_from - g_to) > settings.max_gear_step)
     forbidden |= lk[None, :] & ~np.isin(g_to, settings.lockup_gears)
-    base = np.where(forbidden, np.inf, base)
-    w_to = w[:, g_to - 1]  # (K, 8, 8) turbine speed the shift lands at
-    dw = np.abs(w[:, g_from - 1] - w_to)
-    speed_bad = ((g_to > g_from)[None] & (w_to < c.w_upshift_min)) | (
-        (g_to < g_from)[None] & (w_to > c.w_downshift_max)
-    )
-    return np.where(speed_bad, np.inf, base[None] + settings.jerk_weight_g * dw)
+    out = np.where(forbidden, np.inf, base)
+    out.setflags(write=False)
+    return out
 
 
 def stage_costs(
