@@ -268,7 +268,8 @@ class PreviewCosts:
         cost, _, beyond = stage_costs(self.model, op, self.dt)
         for j, k in enumerate(new, start=1):
             self.rows[keys[k]] = (cost[j], beyond[j])
-        if len(self.rows) > 4 * H:  # forget the stages the preview has left
+        if len(self.rows) > 40 * H:  # forget the stages the preview has left (at 0.1 s
+            # samples 10 start times per second are live: prune every few seconds)
             self.rows = {key: r for key, r in self.rows.items() if key >= keys[0]}
         out_cost, out_beyond = np.empty((H, N_STATES)), np.empty((H, N_STATES), bool)
         out_cost[0], out_beyond[0] = cost[0], beyond[0]

@@ -146,6 +146,7 @@ def test_preview_costs_equal_the_full_stage_table(model):
         assert np.array_equal(full.lockup, cached.lockup)
         assert cached.cost == pytest.approx(full.cost, rel=1e-12)
     # rows the preview has left are forgotten
-    later = np.asarray(cycle.speed_at(100.0 + np.arange(31.0)), float)
-    preview(100.0, later)
+    for t in np.arange(100.0, 160.0, 0.1):
+        preview(t, np.asarray(cycle.speed_at(t + np.arange(31.0)), float))
+    assert len(preview.rows) <= 40 * 30 + 30
     assert min(preview.rows) >= round(100.0 * 1e6)
