@@ -11,6 +11,7 @@ from ptctrl.cycles import DriveCycle
 from ptctrl.errors import SimulationError
 from ptctrl.evaluation.kpi import MpcKpis, closed_loop_kpis
 from ptctrl.evaluation.registry import ControllerContext, make_controller, plant_spec
+from ptctrl.plant import Plant
 from ptctrl.sim import ClosedLoopResult, Controller, SolverOptions, simulate_closed_loop
 from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
@@ -24,6 +25,7 @@ __all__ = [
     "grade_rad",
     "run_closed_loop",
     "start_gear",
+    "trimmed_start",
 ]
 
 
@@ -117,6 +119,57 @@ def start_gear(controller: str, speed: float, params: Mapping[str, float]) -> in
     return gear
 
 
+def trimmed_start(
+    plant: Plant,
+    values: Mapping[str, float],
+    *,
+    speed: float,
+    acceleration: float,
+    gear: int,
+    grade: float = 0.0,
+) -> tuple[int, tuple[dict[str, float], dict[str, str], dict[str, float]]]:
+    """The gear and the trimmed state (:func:`~ptctrl.powertrain.moving_start.moving_state`)
+    of a start in motion, saturated to what the car can do.
+
+    ``gear`` first; where it has no trim (the trace asks more than it gives, e.g. +8 % at
+    120 km/h in 4th, or the converter sits at its coupling point near idle), the lower
+    gears, then the higher ones, within the constraint set's engine-speed limits; where
+    no gear has one, the same at half the acceleration, then at none: the best feasible
+    start, as the planners saturate to the best feasible action.
+
+    Returns
+    -------
+    gear, (x0, modes, inputs)
+
+    Raises
+    ------
+    SimulationError
+        No gear and no acceleration gives a trim (the first failure's message).
+    """
+    from ptctrl.controllers.shift_guard import ShiftGuard
+    from ptctrl.powertrain.moving_start import moving_state
+
+    guard = ShiftGuard.from_parameters(values)
+    c = guard.constraints
+    order = [*range(gear, 0, -1), *range(gear + 1, guard.n_gears + 1)]
+    gears = [
+        g
+        for g in order
+        if g == gear or c.w_upshift_min <= guard.turbine_speed(speed, g) <= c.w_downshift_max
+    ]
+    first: SimulationError | None = None
+    for a in dict.fromkeys((acceleration, 0.5 * acceleration, 0.0)):
+        for g in gears:
+            try:
+                return g, moving_state(
+                    plant, values, speed=speed, acceleration=a, gear=g, grade=grade
+                )
+            except SimulationError as exc:
+                first = first or exc
+    assert first is not None
+    raise first
+
+
 def run_closed_loop(
     controller: str,
     cycle: DriveCycle,
@@ -170,7 +223,7 @@ def run_closed_loop(
         A start in motion on the multi-cycle plant (trimmed on the mean-value engine only).
     """
     from ptctrl.powertrain import default_parameters, solver_defaults, standstill_state
-    from ptctrl.powertrain.moving_start import AT_REST, moving_state
+    from ptctrl.powertrain.moving_start import AT_REST
 
     spec = plant_spec(plant)
     speed = 0.0 if start is None else float(cycle.speed_at(float(start)))
@@ -195,9 +248,13 @@ def run_closed_loop(
         accel = float(cycle.acceleration_at(start + 0.5, window=1.0))
         cycle = cycle.segment(start, length)
         if moving:
-            gear = start_gear(controller, speed, model_values)
-            x0, modes, trimmed = moving_state(
-                model, values, speed=speed, acceleration=accel, gear=gear, grade=grade
+            gear, (x0, modes, trimmed) = trimmed_start(
+                model,
+                values,
+                speed=speed,
+                acceleration=accel,
+                gear=start_gear(controller, speed, model_values),
+                grade=grade,
             )
             # the trimmed pedal, for a bumpless start of the controllers that read it
             pedal = trimmed["engine.throttle"] - trimmed["brake.command"]

@@ -98,3 +98,18 @@ def test_multicycle_start_in_motion_is_one_clear_error():
     with pytest.raises(SimulationError, match="mean-value plant only") as exc:
         run_closed_loop("production", load_cycle("udds"), plant="multicycle", start=200.0)
     assert "\n" not in str(exc.value)
+
+
+def test_start_beyond_the_start_gear_saturates_to_a_lower_gear():
+    """WLTC at 1560 s on +8 % (102 km/h, +0.44 m/s²) asks more than 4th gives at full
+    throttle (no trim): the start drops to the gear that holds it (3rd) and runs on the
+    trace (measured max error 0.55 km/h over 2 s)."""
+    from ptctrl.evaluation.runner import grade_rad
+
+    full = load_cycle("wltc")
+    speed = float(full.speed_at(1560.0))
+    assert start_gear("production", speed, default_parameters()) == 4
+    run = run_closed_loop("production", full, start=1560.0, duration=3.0, grade=grade_rad(8.0))
+    assert run.controller.initial_gear == 3
+    assert first_seconds_error(run) <= MAX_ERROR_KMH
+    assert run.kpis.drivability_violations_total == 0
