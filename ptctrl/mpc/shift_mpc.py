@@ -87,15 +87,17 @@ __all__ = [
 HOLD_SPEED = 0.01
 
 #: Throttle-MPC weights of the shift MPC (the rest as :class:`~ptctrl.mpc.problem.Weights`).
-#: Fuel counts more than in the throttle MPC; the speed error as much, since a fair
-#: comparison is at equal tracking: with a speed weight of 1.5 the car ran 0.2 km/h below
-#: the trace on average (UDDS 0–300 s: 0.46 % short of the distance, against 0.05 % for the
-#: production baseline) and part of the "saving" was driving less; at 4 it tracks closer
-#: than the baseline (RMS 0.18 vs 0.39 km/h, distance +0.06 %). A dearer brake pedal and
+#: Fuel counts four times more than in the throttle MPC; the speed error as much, since a
+#: fair comparison is at equal tracking: with a speed weight of 1.5 the car ran 0.2 km/h
+#: below the trace on average (UDDS 0–300 s: 0.46 % short of the distance, against 0.05 %
+#: for the production baseline) and part of the "saving" was driving less. With speed 4 and
+#: fuel 8 it tracks closer than the production baseline on the four standard cycles (RMS
+#: 0.14–0.26 vs 0.16–0.47 km/h, distance within 0.1 % of the baseline's); fuel 8 rather
+#: than 5 saved 0.1–0.2 % more on each (UDDS 626.2 vs 627.6 g). A dearer brake pedal and
 #: pedal rate keep the real-time iteration from planning brake against throttle (the
 #: pedals applied are exclusive anyway, :func:`~ptctrl.mpc.receding_horizon.exclusive_pedals`).
 WEIGHTS: dict[str, float] = {
-    "fuel": 5.0,
+    "fuel": 8.0,
     "speed": 4.0,
     "terminal_speed": 4.0,
     "brake": 8.0,
