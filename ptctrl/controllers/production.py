@@ -89,7 +89,6 @@ _LOCKUP: dict[str, Parameter] = {
     "release_pedal": _declare("1", "filtered pedal above which the clutch releases", lower=0.0),
     "after_shift": _declare("s", "no engagement this long after a shift", lower=0.0),
     "capacity": _declare("N*m", "holding capacity once locked", positive=True),
-    "engage_start": _declare("N*m", "capacity at the start of an engagement", lower=0.0),
     "engage_rate": _declare("1", "rise of the capacity while slipping [N*m/s]", positive=True),
     "near_slip": _declare("rad/s", "slip within which the capacity holds the engine", lower=0.0),
     "hold_margin": _declare("N*m", "capacity above the engine torque near the lock-in", lower=0.0),
@@ -139,10 +138,9 @@ class ProductionCalibration:
         No engagement this long after a shift [s].
     lockup_capacity
         Holding capacity once locked [N·m].
-    lockup_engage_start, lockup_engage_rate
-        Capacity at the start of an engagement [N·m] and its rise [N·m/s] (the
-        :class:`~ptctrl.controllers.lockup.LockupCommand` fade-in; it starts the ramp at its
-        own 2 N·m, so ``engage_start`` is read and checked but does not act).
+    lockup_engage_rate
+        Rise of the capacity at the start of an engagement [N·m/s] (the
+        :class:`~ptctrl.controllers.lockup.LockupCommand` fade-in).
     lockup_near_slip, lockup_hold_margin
         Within ``lockup_near_slip`` [rad/s] of locking, the capacity is at least the engine
         torque plus ``lockup_hold_margin`` [N·m], so that the clutch holds when it locks.
@@ -167,7 +165,6 @@ class ProductionCalibration:
     lockup_release_pedal: float
     lockup_after_shift_s: float
     lockup_capacity: float
-    lockup_engage_start: float
     lockup_engage_rate: float
     lockup_near_slip: float
     lockup_hold_margin: float
@@ -223,7 +220,6 @@ class ProductionCalibration:
             lockup_release_pedal=lu["release_pedal"],
             lockup_after_shift_s=lu["after_shift"],
             lockup_capacity=lu["capacity"],
-            lockup_engage_start=lu["engage_start"],
             lockup_engage_rate=lu["engage_rate"],
             lockup_near_slip=lu["near_slip"],
             lockup_hold_margin=lu["hold_margin"],

@@ -59,6 +59,9 @@ class ControllerContext:
         Controller-specific options (e.g. ``{"solver": "rti-hpipm", "weights": {...}}``).
     initial_gear
         Gear the plant starts in (1 from a standstill; a mid-cycle start's trimmed gear).
+    initial_pedal
+        A mid-cycle start's trimmed pedal (throttle minus brake) [1], for a bumpless start
+        of the controllers whose driver integrates a pedal; ``None`` from a standstill.
     """
 
     cycle: DriveCycle
@@ -68,6 +71,7 @@ class ControllerContext:
     plant: str = "mvem"
     options: Mapping[str, Any] = field(default_factory=dict)
     initial_gear: int = 1
+    initial_pedal: float | None = None
 
     @property
     def constraints(self) -> DrivabilityConstraints:
@@ -97,8 +101,7 @@ def baseline(ctx: ControllerContext) -> Controller:
         ctx.params,
         constraints=ctx.constraints,
         initial_gear=ctx.initial_gear,
-        # the runner's trimmed pedal on a start in motion (a bumpless start)
-        initial_pedal=ctx.options.get("initial_pedal"),
+        initial_pedal=ctx.initial_pedal,
     )
 
 
@@ -114,8 +117,7 @@ def production(ctx: ControllerContext) -> Controller:
         ctx.params,
         constraints=ctx.constraints,
         initial_gear=ctx.initial_gear,
-        # the runner's trimmed pedal on a start in motion (a bumpless start)
-        initial_pedal=ctx.options.get("initial_pedal"),
+        initial_pedal=ctx.initial_pedal,
     )
 
 

@@ -19,7 +19,6 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
-    "INITIAL_PEDAL_OPTION",
     "THESIS_BASELINES",
     "ClosedLoopRun",
     "grade_rad",
@@ -87,10 +86,6 @@ def _model_parameters(engine: str, values: Mapping[str, float]) -> Mapping[str, 
 
     return values if engine == "mvem" else mean_value_parameters(values)
 
-
-#: Controller option the runner sets on a start in motion: the trimmed pedal (throttle,
-#: brake as its negative, [1]); the baselines' factories pass it on (a bumpless start).
-INITIAL_PEDAL_OPTION = "initial_pedal"
 
 #: Controllers whose start gear is the thesis schedule's (the others: the production map's).
 THESIS_BASELINES = ("thesis", "baseline")
@@ -238,7 +233,7 @@ def run_closed_loop(
     values = default_parameters(spec.engine, params)
     model = spec.build()
     model_values = _model_parameters(spec.engine, values)
-    gear, opts = 1, dict(options or {})
+    gear, pedal, opts = 1, None, dict(options or {})
     if start is None:
         x0, modes = standstill_state(model, values, grade=grade)
     else:
@@ -257,11 +252,12 @@ def run_closed_loop(
                 grade=grade,
             )
             # the trimmed pedal, for a bumpless start of the controllers that read it
-            pedal = trimmed["engine.throttle"] - trimmed["brake.command"]
-            opts.setdefault(INITIAL_PEDAL_OPTION, pedal)
+            pedal = float(trimmed["engine.throttle"] - trimmed["brake.command"])
         else:
             x0, modes = standstill_state(model, values, grade=grade)
-    ctx = ControllerContext(cycle, model_values, dt, grade, plant, opts, initial_gear=gear)
+    ctx = ControllerContext(
+        cycle, model_values, dt, grade, plant, opts, initial_gear=gear, initial_pedal=pedal
+    )
     ctrl = make_controller(controller, ctx)
     run = simulate_closed_loop(
         model,

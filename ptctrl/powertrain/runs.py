@@ -9,7 +9,6 @@ from typing import TYPE_CHECKING
 from ptctrl.controllers import BaselineController
 from ptctrl.cycles import DriveCycle
 from ptctrl.plant import Plant
-from ptctrl.plant.driveline import RoadLoad
 from ptctrl.powertrain.builder import build_powertrain, default_parameters, solver_defaults
 from ptctrl.powertrain.energy import energy_breakdown
 from ptctrl.powertrain.kpi import CycleKpis, cycle_kpis
@@ -27,10 +26,11 @@ ROAD = {"vehicle.grade": 0.0, "vehicle.wind": 0.0}
 
 
 def baseline_controller(cycle: DriveCycle, params: Mapping[str, float]) -> BaselineController:
-    """Driver + Table 3.3 schedule tuned from the vehicle parameters (the driver's
-    feed-forward uses the plant's :class:`~ptctrl.plant.driveline.RoadLoad`)."""
-    road = RoadLoad.from_parameters(params)
-    return BaselineController(cycle, mass=road.m, road_load=(road.f0, road.f2))
+    """Driver + Table 3.3 schedule behind the shift guard, for the car of ``params``
+    (:meth:`~ptctrl.controllers.baseline.BaselineController.from_parameters`: the driver's
+    feed-forward from the plant's :class:`~ptctrl.plant.driveline.RoadLoad`, the guard from
+    its gear ratios and the ``drivability.`` overrides)."""
+    return BaselineController.from_parameters(cycle, params)
 
 
 @dataclass(frozen=True)
