@@ -565,23 +565,30 @@ class QuasiStaticPowertrain:
         """Pump speed transmitting ``tau_t``, and the speed where the closed-throttle
         engine balances the pump (at least idle), by joint bisection [rad/s]."""
         conv, eng = self.converter, self.engine
-        sr, sr_max = conv.speed_ratio, float(conv.speed_ratio[-1])
-        # the same values as conv.torques and eng.torque_limits (interpolation clamped at
-        # the tables' ends), one table lookup each per step: the planner's hot loop
-        w_grid, t_closed = eng.speed, eng.torque_min
-        lo0 = w_t * conv.min_pump_speed_ratio
-        lo_a, hi_a = lo0.copy(), np.full_like(w_t, _W_HIGH)
-        lo_b, hi_b = lo0.copy(), np.full_like(w_t, _W_HIGH)
+        w_t, tau_t, inertia = (np.asarray(a, float).ravel() for a in (w_t, tau_t, inertia))
+        n = w_t.size
+        # both bisections in one array (first half: the turbine torque, second: the pump
+        # against the closed-throttle engine), both converter tables in one lookup (the
+        # pump's shifted past the turbine's speed ratios): the planner's hot loop, where
+        # numpy's per-call cost, not the arithmetic, sets the time
+        sr_max = float(conv.speed_ratio[-1])
+        offset = sr_max + 1.0
+        xp = np.r_[conv.speed_ratio, conv.speed_ratio + offset]
+        fp = np.r_[conv.c_turbine, conv.c_pump]
+        w2 = np.r_[w_t, w_t]
+        shift = np.r_[np.zeros(n), np.full(n, offset)]
+        target = np.r_[tau_t, np.zeros(n)]
+        lo = np.r_[w_t, w_t] * conv.min_pump_speed_ratio
+        hi = np.full(2 * n, _W_HIGH)
         for _ in range(_BISECTIONS):
-            mid_a, mid_b = 0.5 * (lo_a + hi_a), 0.5 * (lo_b + hi_b)
-            sr_a = np.clip(w_t / np.maximum(mid_a, 1e-6), 0.0, sr_max)
-            sr_b = np.clip(w_t / np.maximum(mid_b, 1e-6), 0.0, sr_max)
-            t_a = np.interp(sr_a, sr, conv.c_turbine) * mid_a**2
-            p_b = np.interp(sr_b, sr, conv.c_pump) * mid_b**2
-            up_a = t_a < tau_t
-            lo_a, hi_a = np.where(up_a, mid_a, lo_a), np.where(up_a, hi_a, mid_a)
-            up_b = p_b + inertia < np.interp(mid_b, w_grid, t_closed)
-            lo_b, hi_b = np.where(up_b, mid_b, lo_b), np.where(up_b, hi_b, mid_b)
+            mid = 0.5 * (lo + hi)
+            ratio = np.clip(w2 / np.maximum(mid, 1e-6), 0.0, sr_max)
+            value = np.interp(ratio + shift, xp, fp) * mid**2
+            value[n:] += inertia
+            target[n:] = np.interp(mid[n:], eng.speed, eng.torque_min)
+            up = value < target
+            lo, hi = np.where(up, mid, lo), np.where(up, hi, mid)
+        lo_a, hi_a, lo_b, hi_b = lo[:n], hi[:n], lo[n:], hi[n:]
         return 0.5 * (lo_a + hi_a), np.maximum(0.5 * (lo_b + hi_b), self.w_idle)
 
     # ---------------------------------------------------------------------------------

@@ -152,16 +152,23 @@ class Transcription:
         """States ``X (N+1, nX)`` (physical) of the model under ``U`` from ``X0``
         (one call of the compiled, accumulated stage map)."""
         if "_rollout" not in self.__dict__:
+            from ptctrl.buffered import BufferedFunction
             from ptctrl.cache import shared_library_function
 
             Xs, Us, Ps = (
                 ca.SX.sym(n, k) for n, k in (("X", self.nX), ("U", self.nU), ("P", self.nP))
             )
             step = ca.Function("dynamics", [Xs, Us, Ps], [self.stage(Xs, Us, Ps)[0]])
-            self.__dict__["_rollout"] = shared_library_function(step).mapaccum(self.N)
+            # on numpy memory (no DM conversions): called for every warm start
+            self.__dict__["_rollout"] = BufferedFunction(
+                shared_library_function(step).mapaccum(self.N)
+            )
         X0s = np.asarray(X0, float) / self.scale
-        Xn = np.array(self.__dict__["_rollout"](X0s, np.asarray(U, float).T, P[: self.N].T))
-        return np.vstack([X0s, Xn.T]) * self.scale
+        # column-major (CasADi's) flattening of the (n, N) arguments and the (nX, N) result
+        (Xn,) = self.__dict__["_rollout"](
+            X0s, np.asarray(U, float).ravel(), np.asarray(P[: self.N], float).ravel()
+        )
+        return np.vstack([X0s, Xn.reshape(self.N, self.nX)]) * self.scale
 
 
 def augmented_scale(model: ControlModel) -> np.ndarray:
