@@ -83,6 +83,7 @@ nav:
       - Modes and events: concepts/modes-and-events.md
       - Operating points and linearization: concepts/operating-points-and-linearization.md
       - Parameters: concepts/parameters.md
+      - Fair closed-loop comparisons: concepts/fair-comparison.md
   - How-to guides:
       - Add a component: how-to/add-a-component.md
       - Write an MPC problem: how-to/write-an-mpc-problem.md

@@ -29,8 +29,10 @@ __all__ = [
     "DrivabilityConstraints",
     "DrivabilityReport",
     "DrivabilityTrace",
+    "calibration_sections",
     "calibration_values",
     "check_drivability",
+    "split_calibration",
 ]
 
 #: The shipped parameter file of the controllers' calibrations (``ptctrl/data/params``).
@@ -52,6 +54,30 @@ VIOLATION_KINDS = (
 @functools.cache
 def _shipped() -> ParameterSet:
     return load_parameters(packaged_parameter_file(CALIBRATION_FILE))
+
+
+def calibration_sections() -> tuple[str, ...]:
+    """Names of the tables of the shipped calibration file (``"drivability"``,
+    ``"production_shift"``, ...): the first part of every calibration path."""
+    return tuple(sorted({path.split(".", 1)[0] for path in _shipped()}))
+
+
+def split_calibration(
+    params: Mapping[str, float] | None,
+) -> tuple[dict[str, float], dict[str, float]]:
+    """``(plant values, calibration values)`` of a mapping of overrides by path.
+
+    Paths whose first part names a table of the calibration file
+    (:func:`calibration_sections`) are the controllers' calibration, read by
+    :func:`calibration_values`; the rest are plant parameters. A run gives the plant the
+    first and its controllers both.
+    """
+    sections = set(calibration_sections())
+    plant: dict[str, float] = {}
+    calibration: dict[str, float] = {}
+    for key, value in dict(params or {}).items():
+        (calibration if key.split(".", 1)[0] in sections else plant)[key] = float(value)
+    return plant, calibration
 
 
 def calibration_values(

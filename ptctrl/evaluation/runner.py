@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from ptctrl.controllers.drivability import DrivabilityConstraints, split_calibration
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import SimulationError
 from ptctrl.evaluation.kpi import MpcKpis, closed_loop_kpis
@@ -122,6 +123,7 @@ def trimmed_start(
     acceleration: float,
     gear: int,
     grade: float = 0.0,
+    constraints: DrivabilityConstraints | None = None,
 ) -> tuple[int, tuple[dict[str, float], dict[str, str], dict[str, float]]]:
     """The gear and the trimmed state (:func:`~ptctrl.powertrain.moving_start.moving_state`)
     of a start in motion, saturated to what the car can do.
@@ -144,7 +146,7 @@ def trimmed_start(
     from ptctrl.controllers.shift_guard import ShiftGuard
     from ptctrl.powertrain.moving_start import moving_state
 
-    guard = ShiftGuard.from_parameters(values)
+    guard = ShiftGuard.from_parameters(values, constraints)
     c = guard.constraints
     order = [*range(gear, 0, -1), *range(gear + 1, guard.n_gears + 1)]
     gears = [
@@ -230,9 +232,12 @@ def run_closed_loop(
             f" km/h) and a start in motion is trimmed on the mean-value plant only; plant "
             f"'{plant}' starts at a standstill (give --plant mvem or a start at rest)"
         )
-    values = default_parameters(spec.engine, params)
+    # the plant takes its parameters; the controllers also the calibration tables
+    # (drivability.*, production_*.*), which no plant declares
+    plant_params, calibration = split_calibration(params)
+    values = default_parameters(spec.engine, plant_params)
     model = spec.build()
-    model_values = _model_parameters(spec.engine, values)
+    model_values = {**_model_parameters(spec.engine, values), **calibration}
     gear, pedal, opts = 1, None, dict(options or {})
     if start is None:
         x0, modes = standstill_state(model, values, grade=grade)
@@ -250,6 +255,7 @@ def run_closed_loop(
                 acceleration=accel,
                 gear=start_gear(controller, speed, model_values),
                 grade=grade,
+                constraints=DrivabilityConstraints.from_parameters(calibration),
             )
             # the trimmed pedal, for a bumpless start of the controllers that read it
             pedal = float(trimmed["engine.throttle"] - trimmed["brake.command"])

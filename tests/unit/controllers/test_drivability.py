@@ -16,7 +16,7 @@ from ptctrl.controllers.drivability import (
     DrivabilityTrace,
     check_drivability,
 )
-from ptctrl.cycles import DriveCycle
+from ptctrl.cycles import DriveCycle, load_cycle
 from ptctrl.errors import ParameterError
 from ptctrl.units import rad_s_to_rpm, rpm_to_rad_s
 
@@ -214,3 +214,40 @@ def test_kpis_catch_a_controller_built_without_the_constraints():
     assert kpis.drivability_violations_total == 0, kpis.drivability_violations
     assert (run.result.mode("converter.lockup") == "open").all()
     assert kpis.shifts >= 2  # it still shifts, later
+
+
+def test_calibration_paths_go_to_the_controllers_and_the_rest_to_the_plant() -> None:
+    from ptctrl.controllers.drivability import calibration_sections, split_calibration
+
+    assert {"drivability", "production_shift", "production_lockup"} <= set(calibration_sections())
+    plant, calibration = split_calibration(
+        {"vehicle.m": 1500.0, "drivability.min_dwell": 2.0, "production_shift.up_1_light": 6.0}
+    )
+    assert plant == {"vehicle.m": 1500.0}
+    assert calibration == {"drivability.min_dwell": 2.0, "production_shift.up_1_light": 6.0}
+
+
+def test_a_constraint_override_reaches_the_run_and_its_kpis() -> None:
+    """--set drivability.* changes what the controllers keep and what the KPIs count: a
+    dwell longer than the segment allows one shift only."""
+    from ptctrl.evaluation.runner import run_closed_loop
+
+    cycle = load_cycle("udds").segment(15.0, 30.0)  # a launch: 1->2->3 with the default
+    base = run_closed_loop("production", cycle).kpis
+    long_dwell = run_closed_loop("production", cycle, params={"drivability.min_dwell": 40.0})
+    assert base.shifts >= 2
+    assert long_dwell.kpis.shifts == 1
+    assert long_dwell.kpis.drivability_violations_total == 0
+
+
+def test_an_unknown_calibration_key_is_named_in_one_line(capsys) -> None:
+    from ptctrl.cli.main import main
+
+    code = main(
+        ["closed-loop", "--cycle", "udds", "--duration", "5", "--controller", "production",
+         "--set", "drivability.w_locked_min_9=130"]
+    )  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1
+    assert len(err) == 1
+    assert "drivability.w_locked_min_9" in err[0]
