@@ -13,8 +13,8 @@ loop (``set_initial_guess()``; without it do-mpc's first ``make_step`` warns and
 5 s inside the timing) and every instance starts from the same warm start as ptctrl's;
 its NLP is compiled to C (``compile_nlp``, its own ``-O1`` build, timed apart and bounded
 by :data:`COMPILE_BUDGET_S`; if it does not finish or load, the figure ``do_mpc_compiled``
-says 0 and the interpreted NLP is timed); IPOPT runs with ptctrl's IPOPT settings (tolerances, iteration limit, warm-start
-barrier parameter).
+says 0 and the interpreted NLP is timed); IPOPT runs with ptctrl's IPOPT settings
+(tolerances, iteration limit, warm-start barrier parameter).
 
 Two ratios, each labelled with what it compares:
 
