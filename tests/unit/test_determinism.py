@@ -24,8 +24,8 @@ from ptctrl.mpc.solvers import SOLVERS
 #: builds and compiles its own QP and eigen-decomposition): run twice in the slow selection.
 SLOW_SOLVERS = {"sqp-qpoases", "fatrop"}
 
-#: KPIs that measure wall time, which no run repeats.
-TIMING = {"solve_ms", "step_ms", "wall_time_s", "real_time_factor"}
+#: KPIs that measure time (wall or CPU), which no run repeats.
+TIMING = {"solve_ms", "step_ms", "step_cpu_ms", "wall_time_s", "real_time_factor"}
 
 
 def _solver_params() -> list[Any]:
