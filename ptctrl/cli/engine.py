@@ -174,8 +174,8 @@ def check_cycle_inputs(rpm: float, trapped_mass_g: float, T_ivc: float) -> None:
     from ptctrl.plant.engine.cylinder.thermo import GasMixture
     from ptctrl.units import pa_to_bar, rad_s_to_rpm
 
-    w_limit = MeanValueEngine.parameter_declarations()["w_limit"].default
-    limit_rpm = rad_s_to_rpm(float(w_limit))
+    w_limit = MeanValueEngine.parameter_declarations()["w_limit"].required_default()
+    limit_rpm = rad_s_to_rpm(w_limit)
     if rpm > limit_rpm:
         raise ParameterError(
             f"engine cycle: --rpm {rpm:g} is above the engine's rev limiter "

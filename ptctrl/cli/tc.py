@@ -117,7 +117,7 @@ def check_pump_speed(w_p: float) -> None:
     from ptctrl.plant.engine import MeanValueEngine
     from ptctrl.units import rad_s_to_rpm
 
-    w_limit = float(MeanValueEngine.parameter_declarations()["w_limit"].default)
+    w_limit = MeanValueEngine.parameter_declarations()["w_limit"].required_default()
     if w_p > w_limit:
         raise ParameterError(
             f"tc characteristic: --w-p {w_p:g} rad/s ({rad_s_to_rpm(w_p):.0f} rpm) is above "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from ptctrl.plant import Plant, PlantBuilder
@@ -26,7 +27,8 @@ class Example:
     title: str
     plant: Plant
     params: dict[str, float]
-    inputs: dict[str, SignalLike]
+    #: Input signals by input path (read only: the experiment does not change them).
+    inputs: Mapping[str, SignalLike]
     t_final: float
     x0: dict[str, float] = field(default_factory=dict)
     plot_signals: tuple[str, ...] = ()
@@ -80,7 +82,7 @@ def dynamometer_speed_hold(
         "pid.ki": 20.0,
     }
     # steady state at the reference, unloaded: tau_em = d w, v = R i + k w, e = 0
-    current = PMDCMotor.d.default * speed_ref / params["dyno.k"]
+    current = PMDCMotor.d.required_default() * speed_ref / params["dyno.k"]
     voltage = params["dyno.R"] * current + params["dyno.k"] * speed_ref
     ramp = 1e-3  # [s] the load step, as a table the integrator steps onto
     return Example(

@@ -31,7 +31,7 @@ from typing import Any, ClassVar, overload
 
 import casadi as ca
 
-from ptctrl.errors import AssemblyError, ModeError
+from ptctrl.errors import AssemblyError, ModeError, ParameterError
 from ptctrl.plant.connectors import Flange, Port, RealInput, RealOutput, TFlange
 
 __all__ = ["Component", "Equations", "Mode", "Parameter", "Variable"]
@@ -74,6 +74,19 @@ class Parameter:
         if instance is None:
             return self
         return instance._parameter_symbol(self.name)
+
+    def required_default(self) -> float:
+        """The declared default [``unit``], for code that needs this parameter's value
+        without a parameter set (a rig's steady state, a CLI's limit check).
+
+        Raises
+        ------
+        ParameterError
+            The parameter declares no default.
+        """
+        if self.default is None:
+            raise ParameterError(f"parameter '{self.name}' [{self.unit}] declares no default")
+        return float(self.default)
 
     def check(self, value: float) -> str | None:
         """Return a reason why ``value`` is not admissible, or ``None``."""

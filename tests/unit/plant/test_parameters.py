@@ -67,6 +67,13 @@ def assert_names(exc: pytest.ExceptionInfo[ParameterError], *parts: str) -> None
 
 
 # -- loading ------------------------------------------------------------------------------
+def test_required_default_is_the_declared_value_or_names_the_missing_one():
+    assert Inertia.J.required_default() == Inertia.J.default
+    assert AngleOffset.alpha.required_default() == 0.0
+    with pytest.raises(ParameterError, match=r"parameter 'J' \[kg\*m\^2\] declares no default"):
+        NeedyInertia.J.required_default()
+
+
 def test_load_plain_and_unit_values_with_origin(tmp_path):
     path = write(
         tmp_path,

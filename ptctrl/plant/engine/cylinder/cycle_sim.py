@@ -146,7 +146,7 @@ class CycleResolvedEngine:
         from ptctrl.plant.engine.multicycle import MultiCycleEngine
 
         decl = MultiCycleEngine.parameter_declarations()
-        values = {k: float(v.default) for k, v in decl.items()}  # type: ignore[arg-type]
+        values = {k: v.required_default() for k, v in decl.items()}
         for key, value in (params or {}).items():
             name = key.removeprefix("engine.")
             if name not in values:
