@@ -39,7 +39,7 @@ def _c_double(value: float) -> str:
     return text if any(ch in text for ch in ".eE") else f"{text}.0"
 
 
-def _c_array(name: str, values: Sequence[float]) -> str:
+def _c_array(name: str, values: Sequence[float] | np.ndarray) -> str:
     body = ", ".join(_c_double(v) for v in values) if len(values) else "0.0"
     return f"static const double {name}[PTCTRL_DIM({len(values)})] = {{{body}}};"
 

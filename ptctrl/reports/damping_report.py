@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TypedDict
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -20,7 +21,7 @@ from ptctrl.analysis.damping import DampingAnalysis, ModeAnalysis
 from ptctrl.plant.plant import Plant
 from ptctrl.reports.html import HtmlPage, clip_roundoff
 
-__all__ = ["channel_summary", "signal_unit", "write_damping_report"]
+__all__ = ["ChannelSummary", "channel_summary", "signal_unit", "write_damping_report"]
 
 _PRETTY = (("^3", "³"), ("^2", "²"), ("*", "·"))
 
@@ -82,7 +83,19 @@ def _signed(value: float, digits: int = 3) -> str:
     return text[1:] if float(text) == 0.0 else text
 
 
-def channel_summary(analysis: DampingAnalysis, mode: ModeAnalysis) -> list[dict[str, object]]:
+class ChannelSummary(TypedDict):
+    """One row of :func:`channel_summary` (gains of the normalised transfer function)."""
+
+    name: str
+    low_db: float  # [dB] at the lowest grid frequency
+    high_db: float  # [dB] at the highest grid frequency
+    peak_db: float  # [dB]
+    peak_omega: float  # [rad/s]
+    attenuating_above: float  # [rad/s]; 0: whole grid below 0 dB, inf: ends above
+    slope_db_per_decade: float  # [dB/decade] over the grid's last decade
+
+
+def channel_summary(analysis: DampingAnalysis, mode: ModeAnalysis) -> list[ChannelSummary]:
     """Per transfer function: low/high-frequency gain [dB], peak, 0 dB crossing, slope.
 
     All values are of the normalised transfer function over the analysis grid; the slope
@@ -90,7 +103,7 @@ def channel_summary(analysis: DampingAnalysis, mode: ModeAnalysis) -> list[dict[
     frequency above which the gain stays below 0 dB [rad/s]: 0 if it is below 0 dB on the
     whole grid, inf if it ends above 0 dB.
     """
-    rows = []
+    rows: list[ChannelSummary] = []
     for name, ch in mode.channels.items():
         fr = ch.response
         db = fr.magnitude_db

@@ -157,7 +157,7 @@ def _summary_rows(analysis: DrivelineAnalysis) -> list[list[object]]:
     return rows
 
 
-def _mode_rows(analysis: DrivelineAnalysis) -> list[list[object]]:
+def _mode_rows(analysis: DrivelineAnalysis) -> list[list[str]]:
     rows = []
     for case in analysis.cases.values():
         shuffle, dominant = case.shuffle, case.response_mode
@@ -188,7 +188,7 @@ def _mode_rows(analysis: DrivelineAnalysis) -> list[list[object]]:
     return rows
 
 
-def _point_rows(analysis: DrivelineAnalysis) -> list[list[object]]:
+def _point_rows(analysis: DrivelineAnalysis) -> list[list[str]]:
     rows = []
     summaries = [case.point_summary() for case in analysis.cases.values()]
     # the locked converter's flow is 0 up to round-off (-1e-12): 0 against the open ones'
