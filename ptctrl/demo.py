@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -22,7 +22,9 @@ from ptctrl.reports import HtmlPage
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from ptctrl.cycles import DriveCycle
     from ptctrl.examples import Example
+    from ptctrl.sim import Controller
     from ptctrl.sim.result import SimulationResult
 
 __all__ = ["THESIS_TITLE", "run_demo"]
@@ -33,11 +35,11 @@ THESIS_TITLE = "Acausal Powertrain Modelling with Application to Model-based Pow
 _BACK = "../index.html"
 
 
-def _controllers(cycle, params):
+def _controllers(cycle: DriveCycle, params: Mapping[str, float]) -> dict[str, Controller]:
     """Baseline, plus the throttle MPC when the MPC package registers one."""
     from ptctrl.powertrain import baseline_controller
 
-    out = {"baseline": baseline_controller(cycle, params)}
+    out: dict[str, Controller] = {"baseline": baseline_controller(cycle, params)}
     try:
         from ptctrl.evaluation.registry import ControllerContext, make_controller
     except ImportError:  # the MPC layer is optional for the demo

@@ -91,13 +91,15 @@ def _damping(args: argparse.Namespace) -> int:
     params = parameter_overrides(args)
     analysis = converter_damping(params or None, J0=args.j0, quick=args.quick)
     path = write_damping_report(analysis, args.out)
+    step_error = analysis.max_step_error()
+    sweep_difference_db = analysis.max_sweep_difference_db()
     summary = {
         "index": str(path),
         "json": str(path.parent / "damping.json"),
         "normalisation_inertia": analysis.normalisation_inertia,
         "normalisation": analysis.normalisation_label,
-        "max_step_error": analysis.max_step_error(),
-        "max_sweep_difference_db": analysis.max_sweep_difference_db(),
+        "max_step_error": step_error,
+        "max_sweep_difference_db": sweep_difference_db,
     }
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -105,8 +107,8 @@ def _damping(args: argparse.Namespace) -> int:
         print(f"wrote {path} and damping.json")
         print(
             f"J0 = {analysis.normalisation_label} = {analysis.normalisation_inertia:.4g} kg*m^2; "
-            f"largest step error {100 * summary['max_step_error']:.2f} %; largest sweep "
-            f"difference {summary['max_sweep_difference_db']:.3f} dB"
+            f"largest step error {100 * step_error:.2f} %; largest sweep "
+            f"difference {sweep_difference_db:.3f} dB"
         )
     return 0
 

@@ -229,10 +229,10 @@ def acceptance_table(rows: list[dict[str, Any]], cycles: list[str]) -> str:
         ]  # fmt: skip
         for name in ("dp-mpc", "dp"):
             if f"above_{name}_pct" in a:
-                ref = by[(cyc, name)]
+                reference = by[(cyc, name)]
                 points.append((
                     f"within 3 % of {name}", f"{a[f'above_{name}_pct']:+.1f} %",
-                    f"{name} {ref['fuel_l_per_100km']:.2f} L/100 km",
+                    f"{name} {reference['fuel_l_per_100km']:.2f} L/100 km",
                     a[f"within_3pct_of_{name}"],
                 ))  # fmt: skip
         for point, value, ref, ok in points:

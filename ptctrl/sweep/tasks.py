@@ -38,14 +38,18 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 from ptctrl.errors import PtctrlError
 from ptctrl.sweep.results import STATUS_COLUMNS
 from ptctrl.sweep.spec_types import SweepSpecError
 
 if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
     from ptctrl.plant.plant import Plant
+
+_Dataclass = TypeVar("_Dataclass", bound="DataclassInstance")
 
 
 @dataclass(frozen=True)
@@ -328,6 +332,16 @@ class OperatingPointTask(SweepTask):
         return out
 
 
+def _with_floats(obj: _Dataclass, values: Mapping[str, float]) -> _Dataclass:
+    """``obj`` with the float fields named in ``values`` replaced.
+
+    The names come from :func:`_controller_fields` (the fields with a float default), so
+    each value lands in a float field; a dataclass's other fields (ShiftSchedule's gear
+    tuples, its ints and flags) are left as they are.
+    """
+    return dataclasses.replace(obj, **values)
+
+
 def _controller_fields() -> dict[str, tuple[type, tuple[str, ...]]]:
     from ptctrl.controllers import DriverGains, EngineCalibration, LockupSchedule, ShiftSchedule
 
@@ -440,14 +454,12 @@ class CycleTask(SweepTask):
         base = baseline_controller(self.cycle, merged)
         controller = dataclasses.replace(
             base,
-            gains=dataclasses.replace(base.gains, **overrides["driver"]),
-            shift=dataclasses.replace(base.shift, **overrides["shift"]),
+            gains=_with_floats(base.gains, overrides["driver"]),
+            shift=_with_floats(base.shift, overrides["shift"]),
             lockup=(
-                dataclasses.replace(base.lockup, **overrides["lockup"])
-                if base.lockup is not None
-                else None
+                _with_floats(base.lockup, overrides["lockup"]) if base.lockup is not None else None
             ),
-            calibration=dataclasses.replace(base.calibration, **overrides["calibration"]),
+            calibration=_with_floats(base.calibration, overrides["calibration"]),
         )
         run = run_cycle(
             self.cycle,
