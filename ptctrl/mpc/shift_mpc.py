@@ -186,6 +186,10 @@ def plan_gears(
 ) -> GearPlan:
     """Cheapest admissible gear and lock-up sequence over a preview (exact).
 
+    The states and shifts obey the model's drivability constraint set
+    (``model.constraints``); a stage beyond the car's limits is saturated
+    (:func:`~ptctrl.mpc.dp.stage_costs`), so a plan always exists.
+
     Parameters
     ----------
     model
@@ -207,10 +211,6 @@ def plan_gears(
         The stage costs and the saturation mask of ``speeds`` (``(H, 8)`` each, as
         :func:`~ptctrl.mpc.dp.stage_costs` gives them), if already known
         (:class:`PreviewCosts`).
-
-    The states and shifts obey the model's drivability constraint set
-    (``model.constraints``); a stage beyond the car's limits is saturated
-    (:func:`~ptctrl.mpc.dp.stage_costs`), so a plan always exists.
     """
     v = np.asarray(speeds, float)
     if stages is None:
