@@ -1,4 +1,5 @@
-"""``ptctrl export fmu``: an assembled plant as an FMI 2.0 model-exchange FMU."""
+"""``ptctrl export fmu``: an assembled plant as an FMI 2.0 model-exchange FMU; ``ptctrl export
+mpc``: the throttle MPC's real-time-iteration step as standalone C."""
 
 from __future__ import annotations
 
@@ -33,12 +34,24 @@ Needs a C compiler (gcc, or $CC) and the FMI 2.0 headers from FMPy
 (pip install 'ptctrl[fmu]') or $PTCTRL_FMI2_INCLUDE.
 """
 
+MPC_EXAMPLE = """\
+examples:
+  ptctrl export mpc --controller throttle-mpc --out mpc_c
+  cd mpc_c && cc -O2 *.c -lm -o harness && ./harness recorded_steps.txt
+
+Writes C99 sources (no Python, no allocation in the step): rti_open.c/rti_locked.c
+(CasADi-generated steps of the two control-model variants, converter open and locked),
+ptctrl_mpc.h (the documented interface: inputs, outputs, units, sample time, buffer
+sizes, static memory), ptctrl_mpc.c (static work arrays) and main.c (a harness replaying
+recorded inputs and printing the outputs and the p50/p99 step time).
+"""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``export`` command and its ``fmu`` subcommand."""
     parser = subparsers.add_parser(
         "export",
-        help="export a plant to other tools (FMI 2.0 FMU)",
+        help="export a plant (FMI 2.0 FMU) or the MPC step (C) to other tools",
         description="Export an assembled plant.",
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -96,6 +109,51 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     fmu.add_argument("--json", action="store_true", help="print what was exported as JSON")
     add_parameter_options(fmu)
     fmu.set_defaults(func=_run_fmu)
+    mpc = verbs.add_parser(
+        "mpc",
+        help="the throttle MPC's real-time-iteration step as standalone C",
+        description=(
+            "Write the MPC's real-time-iteration step (linearisation, QP by CasADi's qrqp,"
+            " update) as standalone C with a documented header and a timing harness."
+        ),
+        epilog=MPC_EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    mpc.add_argument(
+        "--controller",
+        required=True,
+        choices=("throttle-mpc", "shift-mpc"),
+        help="controller to export (only throttle-mpc is generated yet)",
+    )
+    mpc.add_argument("--out", required=True, metavar="DIR", help="directory to write")
+    mpc.add_argument(
+        "--build", action="store_true", help="also build it with the C compiler (cc -O2 *.c -lm)"
+    )
+    mpc.add_argument("--json", action="store_true", help="print what was exported as JSON")
+    add_parameter_options(mpc)
+    mpc.set_defaults(func=_run_mpc)
+
+
+def _run_mpc(args: argparse.Namespace) -> int:
+    from ptctrl.export.mpc_c import build_exported, export_mpc
+
+    result = export_mpc(args.out, controller=args.controller, params=parameter_overrides(args))
+    exe = build_exported(result.directory) if args.build else None
+    if args.json:
+        record = result.to_json_dict()
+        record["harness"] = None if exe is None else str(exe)
+        print(json.dumps(record, indent=2))
+        return 0
+    print(f"wrote {result.directory} ({args.controller}, sample time {result.sample_time:g} s)")
+    for variant, sz in result.sizes.items():
+        print(
+            f"  {variant:7s} nX={sz['nX']} N={sz['N']} n_w={sz['n_w']} n_lam={sz['n_lam']}"
+            f" static memory {sz['static_bytes'] / 1024:.0f} KiB"
+        )
+    print(f"  files   {', '.join(result.files)}")
+    if exe is not None:
+        print(f"  built   {exe}")
+    return 0
 
 
 def _run_fmu(args: argparse.Namespace) -> int:
