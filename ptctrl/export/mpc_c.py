@@ -323,8 +323,9 @@ _HEADER = """\
  *   pedals[2]     throttle [0..1], brake [0..1] to apply (clipped, never both > 0)
  *   w[n_w]        the new iterate (the next sample's warm start, shifted)
  *   lam[n_lam]    its multipliers
- * Return value: 0 on success (the QP solver's failure is not signalled by CasADi 3.8's
- * generated qrqp; check the outputs are finite).
+ * Return value: 0 on success, nonzero when the QP solver (qrqp) failed (e.g. its
+ * iteration limit): then apply a fallback (the previous plan shifted). Cold multipliers
+ * (zeros) are the robust warm start with qrqp; HPIPM's multipliers often make it stall.
  *
  * Memory: every buffer is static in ptctrl_mpc.c, sized by the generated function's
  * sz_arg/sz_res/sz_iw/sz_w; PTCTRL_MPC_<V>_STATIC_BYTES is their total.
