@@ -89,6 +89,7 @@ nav:
       - Write an MPC problem: how-to/write-an-mpc-problem.md
       - Run a sweep: how-to/run-a-sweep.md
       - Export an FMU: how-to/export-an-fmu.md
+      - Export an MPC as C: how-to/export-an-mpc.md
   - Studies: studies.md
   - API reference:
       - api/index.md

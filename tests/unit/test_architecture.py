@@ -44,7 +44,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     "evaluation": BASE | {"plant", "sim", "linearize", "controllers", "powertrain", "mpc"},
     "analysis": BASE | {"plant", "sim", "linearize", "controllers", "powertrain"},
     "examples": BASE | {"plant", "sim", "linearize"},
-    "export": BASE | {"plant", "sim"},
+    "export": BASE | {"plant", "sim", "linearize", "controllers", "powertrain", "mpc"},
 }
 #: Above the analyses: everything but the command line (and the demo for the others).
 _BELOW_CLI = frozenset(ALLOWED) | {"reports", "sweep", "study"}
