@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ptctrl.controllers.drivability import DrivabilityConstraints
-from ptctrl.errors import ParameterError
 from ptctrl.plant.component import Component
 from ptctrl.plant.driveline import AutomaticGearbox, Tire
 from ptctrl.plant.library import IdealGear
@@ -44,11 +43,10 @@ _GEARS = (1, 2, 3, 4)
 
 
 def _declared(params: Mapping[str, float], path: str, cls: type[Component]) -> float:
-    name = path.split(".", 1)[1]
-    value = params.get(path, cls.parameter_declarations()[name].default)
-    if value is None:
-        raise ParameterError(f"{path}: no value given and no declared default")
-    return float(value)
+    """The value of ``path`` in ``params``, else its declaration's default."""
+    if path in params:
+        return float(params[path])
+    return cls.parameter_declarations()[path.split(".", 1)[1]].required_default()
 
 
 def overall_ratios(params: Mapping[str, float]) -> tuple[float, ...]:
