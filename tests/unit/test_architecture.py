@@ -39,6 +39,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     "sim": BASE | {"plant"},
     "linearize": BASE | {"plant"},
     "controllers": BASE | {"plant", "sim"},
+    "sensors": BASE | {"plant", "sim", "controllers"},
     "powertrain": BASE | {"plant", "sim", "linearize", "controllers"},
     "mpc": BASE | {"plant", "sim", "linearize", "controllers", "powertrain"},
     "evaluation": BASE | {"plant", "sim", "linearize", "controllers", "powertrain", "mpc"},
