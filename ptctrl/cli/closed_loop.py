@@ -24,6 +24,7 @@ examples:
   ptctrl closed-loop --cycle udds --start 200 --duration 60 --controller production
   ptctrl closed-loop --cycle hwfet --controller baseline --out out/hwfet-baseline
   ptctrl closed-loop --cycle udds --duration 30 --controller throttle-mpc --solver ipopt
+  ptctrl closed-loop --cycle udds --start 200 --duration 60 --controller shift-mpc --sensors
 """
 
 
@@ -72,6 +73,13 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", type=output_folder, help="write plots, trajectory CSV and JSON to this folder"
     )
+    parser.add_argument(
+        "--sensors",
+        action="store_true",
+        help="run the controller on the [sensors] set's readings behind the road-grade and "
+        "mass EKF (default: on the plant's true signals); override values with "
+        "--set sensors.KEY=VALUE",
+    )
     parser.add_argument("--json", action="store_true", help="print the KPIs as JSON")
     add_parameter_options(parser)
     parser.set_defaults(func=_run)
@@ -87,6 +95,11 @@ def _run(args: argparse.Namespace) -> int:
 
     from ptctrl.evaluation.runner import grade_rad, run_closed_loop
 
+    sensors = None
+    if args.sensors:
+        from ptctrl.sensors import SensorSet
+
+        sensors = SensorSet.from_parameters(params or {})
     options = {k: getattr(args, k) for k in ("solver", "horizon") if getattr(args, k) is not None}
     # a --start runs from the trace's state there (a trimmed state where it moves); the
     # run covers the same segment, re-timed to start at 0
@@ -100,13 +113,15 @@ def _run(args: argparse.Namespace) -> int:
         options=options,
         start=args.start or None,
         duration=segment.duration if args.start else None,
+        sensors=sensors,
     )
-    summary = run.kpis.summary()
+    summary = {**run.kpis.summary(), "feedback": run.feedback}
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         run.plot().savefig(args.out / "closed_loop.png", dpi=110, bbox_inches="tight")
         run.run.result.to_dataframe().to_csv(args.out / "trajectory.csv")
-        (args.out / "kpis.json").write_text(json.dumps(run.kpis.to_dict(), indent=2))
+        kpis = {**run.kpis.to_dict(), "feedback": run.feedback}
+        (args.out / "kpis.json").write_text(json.dumps(kpis, indent=2))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -14,6 +14,8 @@ from ptctrl.evaluation.kpi import MpcKpis, closed_loop_kpis
 from ptctrl.evaluation.registry import ControllerContext, make_controller, plant_spec
 from ptctrl.plant import Plant
 from ptctrl.sim import ClosedLoopResult, Controller, SolverOptions, simulate_closed_loop
+from ptctrl.sim.closed_loop import Sensing
+from ptctrl.sim.inputs import SignalLike
 from ptctrl.units import m_s_to_kmh, rad_s_to_rpm
 
 if TYPE_CHECKING:
@@ -42,6 +44,11 @@ class ClosedLoopRun:
     controller: Controller
     run: ClosedLoopResult
     kpis: MpcKpis
+
+    @property
+    def feedback(self) -> str:
+        """What the controller read: ``"truth"`` or ``"sensors"``."""
+        return self.run.feedback
 
     def plot(self) -> Figure:
         """Speed (and the MPC's predictions), gear, pedals, engine speed, fuel rate."""
@@ -179,6 +186,10 @@ def run_closed_loop(
     solver_options: SolverOptions | None = None,
     start: float | None = None,
     duration: float | None = None,
+    sensors: Sensing | None = None,
+    road_grade: SignalLike | None = None,
+    plant_overrides: Mapping[str, float] | None = None,
+    estimator_tuning: Any = None,
 ) -> ClosedLoopRun:
     """Drive ``cycle`` (from ``start``) with the controller ``controller``.
 
@@ -213,6 +224,20 @@ def run_closed_loop(
         duration)``, re-timed to start at 0.
     duration
         Length of the run from ``start`` [s] (default: to the end of ``cycle``).
+    sensors
+        A sensor layer (:class:`ptctrl.sensors.SensorSet`, any
+        :class:`~ptctrl.sim.closed_loop.Sensing`): the controller runs on its readings
+        behind the estimator :class:`~ptctrl.mpc.estimation.SensorFeedback` (a
+        :class:`~ptctrl.mpc.estimation.RoadGradeMassEkf` with the sensors' noise and
+        ``estimator_tuning``, a :class:`~ptctrl.mpc.estimation.RoadEkfTuning`), which
+        announces the estimated grade to it. ``None`` (default): on the plant's signals.
+    road_grade
+        The plant's road grade [rad] (constant, a function of time or a table) when it
+        differs from the announced ``grade``: unannounced to the controller, which still
+        previews ``grade``. The car starts held on ``grade``.
+    plant_overrides
+        Parameter values (by path) the plant takes but the controllers' models do not
+        (e.g. ``{"vehicle.m": 1.2 * m}``: a payload unknown to the controller).
 
     Raises
     ------
@@ -238,6 +263,8 @@ def run_closed_loop(
     values = default_parameters(spec.engine, plant_params)
     model = spec.build()
     model_values = {**_model_parameters(spec.engine, values), **calibration}
+    if plant_overrides:
+        values = values.with_overrides(dict(plant_overrides))
     gear, pedal, opts = 1, None, dict(options or {})
     if start is None:
         x0, modes = standstill_state(model, values, grade=grade)
@@ -265,16 +292,23 @@ def run_closed_loop(
         cycle, model_values, dt, grade, plant, opts, initial_gear=gear, initial_pedal=pedal
     )
     ctrl = make_controller(controller, ctx)
+    if sensors is not None:
+        from ptctrl.mpc.estimation import RoadGradeMassEkf, SensorFeedback
+
+        std = getattr(sensors, "measurement_std", None)
+        ekf = RoadGradeMassEkf(model_values, dt, std, estimator_tuning)
+        ctrl = SensorFeedback(ctrl, ekf, sensors.provides, initial_gear=gear)
     run = simulate_closed_loop(
         model,
         ctrl,
         cycle.duration,
         params=values,
         dt=dt,
-        inputs={"vehicle.grade": grade, "vehicle.wind": 0.0},
+        inputs={"vehicle.grade": grade if road_grade is None else road_grade, "vehicle.wind": 0.0},
         x0=x0,
         modes=modes,
         options=solver_options or solver_defaults(spec.engine),
+        sensors=sensors,
     )
     kpis = closed_loop_kpis(
         run, cycle, controller=controller, plant=plant, constraints=ctx.constraints

@@ -24,7 +24,7 @@ from ptctrl.sim.recorder import Recorder
 from ptctrl.sim.result import SimulationResult
 from ptctrl.sim.simulator import Simulator
 
-__all__ = ["Action", "ClosedLoopResult", "Controller", "simulate_closed_loop"]
+__all__ = ["Action", "ClosedLoopResult", "Controller", "Sensing", "simulate_closed_loop"]
 
 
 @dataclass(frozen=True)
@@ -64,6 +64,40 @@ class Controller(Protocol):
         ...
 
 
+@runtime_checkable
+class Sensing(Protocol):
+    """Protocol of a sensor layer between plant and controller
+    (:class:`ptctrl.sensors.SensorSet` is one): it samples true plant signals every
+    :attr:`base_dt` and tells what the control unit reads."""
+
+    @property
+    def signals(self) -> Sequence[str]:
+        """True plant signals sampled."""
+        ...
+
+    @property
+    def provides(self) -> Sequence[str]:
+        """Signal paths a controller can read from it."""
+        ...
+
+    @property
+    def base_dt(self) -> float:
+        """Interval [s] at which the plant is sampled (must divide the controller's)."""
+        ...
+
+    def reset(self, t0: float) -> None:
+        """Forget the past (start of a run)."""
+        ...
+
+    def sample(self, t: float, values: Mapping[str, float]) -> None:
+        """Take the true ``values`` (by path) at time ``t`` [s]."""
+        ...
+
+    def read(self, t: float) -> dict[str, float]:
+        """What the controller reads at ``t`` [s], by path."""
+        ...
+
+
 @dataclass(frozen=True)
 class ClosedLoopResult:
     """A closed-loop run: the plant trajectory and the controller's log.
@@ -81,12 +115,16 @@ class ClosedLoopResult:
         (:func:`time.process_time`): on a loaded machine the wall time grows with the
         other processes' load, the CPU time does not (a multi-threaded solver may take
         more CPU than wall time). Empty for a result built without it.
+    feedback
+        What the controller read: ``"truth"`` (the plant's signals) or ``"sensors"``
+        (a :class:`Sensing` layer's readings).
     """
 
     result: SimulationResult
     actions: tuple[Action, ...]
     step_time_s: np.ndarray
     step_cpu_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    feedback: str = "truth"
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.result[name]
@@ -109,6 +147,7 @@ def simulate_closed_loop(
     options: SolverOptions | None = None,
     progress: Callable[[float], object] | None = None,
     record_dt: float | None = None,
+    sensors: Sensing | None = None,
 ) -> ClosedLoopResult:
     """Run ``plant`` under ``controller`` sampled every ``dt`` seconds.
 
@@ -138,6 +177,11 @@ def simulate_closed_loop(
     record_dt
         Output interval [s] if finer than ``dt`` (e.g. to resolve the crank-angle
         engine's torque pulsation with a 10 Hz controller); it must divide ``dt``.
+    sensors
+        A :class:`Sensing` layer: the controller reads its readings instead of the
+        plant's signals (it must provide every signal the controller measures); the
+        integrator stops every ``sensors.base_dt`` (which must divide ``dt``) to sample
+        the plant for it. ``None`` (default): the controller reads the plant's signals.
 
     Raises
     ------
@@ -149,6 +193,12 @@ def simulate_closed_loop(
         sub_steps = round(dt / record_dt) if record_dt > 0 else 0
         if sub_steps < 1 or abs(sub_steps * record_dt - dt) > 1e-9 * dt:
             raise SimulationError(f"record_dt = {record_dt!r} s must divide dt = {dt!r} s")
+    sense_steps = 0
+    if sensors is not None:
+        base = float(sensors.base_dt)
+        sense_steps = round(dt / base) if base > 0 else 0
+        if sense_steps < 1 or abs(sense_steps * base - dt) > 1e-9 * dt:
+            raise SimulationError(f"sensor base period {base!r} s must divide dt = {dt!r} s")
     exogenous = {n: as_signal(n, v) for n, v in (inputs or {}).items()}
     unknown = sorted(set(exogenous) - set(plant.input_names))
     if unknown:
@@ -160,8 +210,26 @@ def simulate_closed_loop(
     controller.reset(0.0)
     measured = tuple(controller.measurements)
     missing = [n for n in measured if n not in sim.tools().dae.signal_names]
-    if missing:
+    if missing and sensors is None:
         raise SimulationError(f"controller measures unknown signals {missing}")
+    sensed: tuple[str, ...] = ()
+    if sensors is not None:
+        sensors.reset(0.0)
+        sensed = tuple(sensors.signals)
+        unknown_sensed = [n for n in sensed if n not in sim.tools().dae.signal_names]
+        if unknown_sensed:
+            raise SimulationError(f"sensors sample unknown plant signals {unknown_sensed}")
+        unprovided = [n for n in measured if n not in set(sensors.provides)]
+        if unprovided:
+            raise SimulationError(
+                f"controller reads {unprovided}, which no sensor provides (wrap it in an "
+                "estimator: ptctrl.mpc.estimation.SensorFeedback)"
+            )
+
+    def sense(t_s: float) -> None:
+        assert sensors is not None
+        sensors.sample(t_s, dict(zip(sensed, map(float, sim.measure(sensed)), strict=True)))
+
     set_by_controller: set[str] = set()
 
     recorder = Recorder(sim)
@@ -172,7 +240,12 @@ def simulate_closed_loop(
     bar = Progress(t_final, "simulating", unit="s") if progress is None else None
     for k in range(n_steps + 1):
         t = min(k * dt, t_final)
-        y = dict(zip(measured, map(float, sim.measure(measured)), strict=True))
+        if sensors is None:
+            y = dict(zip(measured, map(float, sim.measure(measured)), strict=True))
+        else:
+            sense(t)
+            reading = sensors.read(t)
+            y = {n: reading[n] for n in measured}
         c0, p0 = time.perf_counter(), time.process_time()
         action = controller.step(t, y)
         step_cpu.append(time.process_time() - p0)
@@ -201,12 +274,29 @@ def simulate_closed_loop(
         recorder.sample()
         if k < n_steps:
             t_next = min((k + 1) * dt, t_final)
-            for j in range(1, sub_steps):
-                t_rec = t + j * dt / sub_steps
-                if t_rec >= t_next - 1e-12:
-                    break
-                sim.advance(t_rec)
-                recorder.sample()
+            if sensors is None:
+                for j in range(1, sub_steps):
+                    t_rec = t + j * dt / sub_steps
+                    if t_rec >= t_next - 1e-12:
+                        break
+                    sim.advance(t_rec)
+                    recorder.sample()
+            else:
+                # stops of the recorder and of the sensors, in time order
+                stops: dict[int, list[bool]] = {}
+                for j in range(1, sub_steps):
+                    stops.setdefault(round(j * 1e9 / sub_steps), [False, False])[0] = True
+                for j in range(1, sense_steps):
+                    stops.setdefault(round(j * 1e9 / sense_steps), [False, False])[1] = True
+                for key in sorted(stops):
+                    t_sub = t + key * 1e-9 * dt
+                    if t_sub >= t_next - 1e-12:
+                        break
+                    sim.advance(t_sub)
+                    if stops[key][0]:
+                        recorder.sample()
+                    if stops[key][1]:
+                        sense(t_sub)
             sim.advance(t_next)
             if bar is not None:
                 bar.update(sim.t)  # rate-limited, and checks for Ctrl-C
@@ -216,4 +306,10 @@ def simulate_closed_loop(
         bar.close()
     wall = time.perf_counter() - wall0
     result = recorder.result(wall)
-    return ClosedLoopResult(result, tuple(actions), np.array(step_times), np.array(step_cpu))
+    return ClosedLoopResult(
+        result,
+        tuple(actions),
+        np.array(step_times),
+        np.array(step_cpu),
+        "truth" if sensors is None else "sensors",
+    )

@@ -90,7 +90,8 @@ def test_default_sensor_set_from_the_data_file() -> None:
     assert set(s.sensors) == set(CHANNELS)
     assert s.base_dt == pytest.approx(0.01)
     assert isinstance(s.sensors["engine_speed"], CrankToothSensor)
-    assert "vehicle.v" in s.provides and "engine.idle_integral" in s.provides
+    assert "vehicle.v" in s.provides
+    assert "engine.idle_integral" in s.provides
     # the vehicle speed's effective std: 0.05 km/h noise and 0.01 km/h quantum
     std = math.sqrt((0.05 / 3.6) ** 2 + (0.01 / 3.6) ** 2 / 12)
     assert s.measurement_std["vehicle.v"] == pytest.approx(std)

@@ -1,0 +1,171 @@
+"""A controller on sensors (with the road-grade and mass EKF) against the same controller
+on truth, under an unannounced grade profile and a payload unknown to the controller.
+
+Scenario (issue 17): the plant's grade runs 0 → +6 % → −6 % → 0 (ramps of ``--ramp`` s,
+holds of ``--hold`` s, starting ``--lead`` s into the run) and its mass is ``--mass``
+times the controller's. Three runs of ``--controller`` on ``--cycle`` from ``--start``
+for ``--duration`` s:
+
+- ``truth``: the plant's signals, the grade announced 0 (the controller's default view);
+- ``oracle``: the plant's signals, the true grade announced every sample, as the model's
+  equivalent grade (mass folded in: the best a fixed-mass model can be told);
+- ``sensors``: the default sensor set (``[sensors]``) and the EKF, its grade announced.
+
+Prints per run: fuel [g], speed RMS error [km/h], jerk RMS [m/s³], shifts, CPU and wall
+time [s]; for ``sensors`` the grade error RMS [% grade] and the largest mass error [%]
+after ``--settle`` s, and the sensors-vs-truth / sensors-vs-oracle differences against
+the issue's acceptance (speed RMS within 0.2 km/h, fuel within 1 %, shifts and jerk
+within 10 %). ``--json FILE`` writes the figures.
+
+Run ``python benchmarks/bench_sensors_estimation.py --cycle udds --start 0`` (full
+cycle: ~10 min of CPU per run) or on a segment with ``--duration``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+
+def grade_profile(lead: float, ramp: float, hold: float, peak_percent: float) -> Any:
+    """The plant's grade [rad] as a function of time [s]: 0 → +peak → −peak → 0."""
+    t = np.cumsum([0.0, lead, ramp, hold, 2 * ramp, hold, ramp])
+    g = np.array([0.0, 0.0, 1.0, 1.0, -1.0, -1.0, 0.0]) * peak_percent / 100.0
+
+    def grade(time_s: float) -> float:
+        return float(math.atan(np.interp(time_s, t, g)))
+
+    return grade
+
+
+class Oracle:
+    """Wraps a controller and announces the true equivalent grade every sample."""
+
+    def __init__(self, inner: Any, grade: Any, mass_factor: float, c_r: float) -> None:
+        self.inner, self.grade, self.k, self.c_r = inner, grade, mass_factor, c_r
+
+    @property
+    def measurements(self) -> Any:
+        return self.inner.measurements
+
+    def reset(self, t0: float) -> None:
+        self.inner.reset(t0)
+
+    def step(self, t: float, y: Any) -> Any:
+        from ptctrl.mpc.estimation import announce_grade
+
+        th = self.grade(t)
+        s = self.k * (math.sin(th) + self.c_r * math.cos(th)) - self.c_r
+        announce_grade(self.inner, math.asin(s))
+        return self.inner.step(t, y)
+
+
+def main() -> None:
+    import ptctrl.evaluation.runner as runner
+    import ptctrl.progress as progress
+    from ptctrl.cycles import load_cycle
+    from ptctrl.plant.driveline import RoadLoad
+    from ptctrl.powertrain import default_parameters
+    from ptctrl.sensors import SensorSet
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cycle", default="udds")
+    ap.add_argument("--controller", default="shift-mpc")
+    ap.add_argument("--start", type=float, default=0.0)
+    ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--lead", type=float, default=60.0)
+    ap.add_argument("--ramp", type=float, default=15.0)
+    ap.add_argument("--hold", type=float, default=60.0)
+    ap.add_argument("--peak", type=float, default=6.0, help="grade [%%]")
+    ap.add_argument("--mass", type=float, default=1.2, help="plant mass / controller's")
+    ap.add_argument("--settle", type=float, default=30.0)
+    ap.add_argument("--runs", default="truth,oracle,sensors")
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    progress.set_quiet(True)
+    cycle = load_cycle(args.cycle)
+    values = default_parameters()
+    road = RoadLoad.from_parameters(values)
+    grade = grade_profile(args.lead, args.ramp, args.hold, args.peak)
+    common = dict(
+        start=args.start,
+        duration=args.duration,
+        road_grade=grade,
+        plant_overrides={"vehicle.m": args.mass * float(values["vehicle.m"])},
+    )
+    out: dict[str, dict[str, float]] = {}
+    make = runner.make_controller
+    for name in args.runs.split(","):
+        if name == "oracle":
+
+            def oracle(n: str, ctx: Any) -> Any:
+                return Oracle(make(n, ctx), grade, args.mass, float(road.c_r))
+
+            runner.make_controller = oracle  # type: ignore[assignment]
+        sensors = SensorSet.from_parameters(values) if name == "sensors" else None
+        c0, w0 = time.process_time(), time.perf_counter()
+        try:
+            run = runner.run_closed_loop(
+                args.controller,
+                cycle,
+                sensors=sensors,
+                **common,  # type: ignore[arg-type]
+            )
+        finally:
+            runner.make_controller = make  # type: ignore[assignment]
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        k = run.kpis
+        row = {
+            "fuel_g": k.fuel_g,
+            "speed_rms_error_kmh": k.speed_rms_error_kmh,
+            "jerk_rms_m_s3": k.jerk_rms_m_s3,
+            "shifts": float(k.shifts),
+            "cpu_s": cpu,
+            "wall_s": wall,
+        }
+        if name == "sensors":
+            t = run.run.t
+            est = [a.info["estimate"] for a in run.run.actions]
+            g = np.array([e["grade"] for e in est])
+            m = np.array([e["mass_factor"] for e in est])
+            true = np.array([grade(x) for x in t])
+            sel = t >= args.settle
+            row["grade_rms_error_percent"] = float(
+                100 * np.sqrt(np.mean((np.tan(g[sel]) - np.tan(true[sel])) ** 2))
+            )
+            row["mass_max_error_percent"] = float(100 * np.max(np.abs(m[sel] / args.mass - 1)))
+            row["mass_final_error_percent"] = float(100 * (m[-1] / args.mass - 1))
+        out[name] = row
+        print(name, {a: round(b, 4) for a, b in row.items()}, flush=True)
+    if "sensors" in out:
+        s = out["sensors"]
+        for ref in ("truth", "oracle"):
+            if ref not in out:
+                continue
+            r = out[ref]
+            d_speed = s["speed_rms_error_kmh"] - r["speed_rms_error_kmh"]
+            d_fuel = 100 * (s["fuel_g"] / r["fuel_g"] - 1)
+            d_jerk = 100 * (s["jerk_rms_m_s3"] / r["jerk_rms_m_s3"] - 1)
+            d_shift = 100 * (s["shifts"] / max(r["shifts"], 1.0) - 1)
+            print(
+                f"sensors vs {ref}: speed RMS {d_speed:+.3f} km/h (<= 0.2), fuel {d_fuel:+.2f} %"
+                f" (|.| <= 1), jerk {d_jerk:+.1f} % (|.| <= 10), shifts {d_shift:+.1f} %"
+                f" (|.| <= 10)"
+            )
+        print(
+            f"estimator after {args.settle:g} s: grade RMS error "
+            f"{s['grade_rms_error_percent']:.3f} % grade (<= 0.5), mass error max "
+            f"{s['mass_max_error_percent']:.2f} % (<= 5)"
+        )
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"args": vars(args), "runs": out}, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,101 @@
+"""Closed loop on sensors: the option, the refusal of an unwrapped controller, and the
+road-grade and mass EKF behind the throttle MPC (issue 17)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ptctrl.cycles import load_cycle
+from ptctrl.errors import SimulationError
+from ptctrl.evaluation.runner import grade_rad, run_closed_loop
+from ptctrl.powertrain import build_powertrain, default_parameters, standstill_state
+from ptctrl.sensors import SensorSet
+from ptctrl.sim.closed_loop import Action, simulate_closed_loop
+
+
+@pytest.fixture(scope="module")
+def values():
+    return default_parameters()
+
+
+def test_production_on_sensors_tracks_like_on_truth(values) -> None:
+    cycle = load_cycle("udds")
+    truth = run_closed_loop("production", cycle, start=200, duration=30)
+    sensed = run_closed_loop(
+        "production", cycle, start=200, duration=30, sensors=SensorSet.from_parameters(values)
+    )
+    assert truth.feedback == "truth"
+    assert sensed.feedback == "sensors"
+    # measured: 0.119 vs 0.130 km/h, fuel within 0.01 %
+    assert sensed.kpis.speed_rms_error_kmh == pytest.approx(
+        truth.kpis.speed_rms_error_kmh, abs=0.05
+    )
+    assert sensed.kpis.fuel_g == pytest.approx(truth.kpis.fuel_g, rel=0.01)
+    t = sensed.run.t
+    grade = np.array([100 * math.tan(a.info["estimate"]["grade"]) for a in sensed.run.actions])
+    # on the flat at the controller's mass, once the first seconds' start-up transient
+    # (from the 6 % prior) is over: within 0.5 % of zero (measured |grade| <= 0.17 %)
+    assert np.max(np.abs(grade[t >= 5.0])) < 0.5
+
+
+class _ReadsExhaust:
+    measurements = ("engine.p_exh",)
+
+    def reset(self, t0: float) -> None:
+        pass
+
+    def step(self, t: float, y) -> Action:
+        return Action()
+
+
+def test_a_controller_reading_what_no_sensor_gives_is_refused(values) -> None:
+    plant = build_powertrain("mvem")
+    x0, modes = standstill_state(plant, values)
+    with pytest.raises(SimulationError, match=r"\['engine.p_exh'\], which no sensor provides"):
+        simulate_closed_loop(
+            plant,
+            _ReadsExhaust(),
+            1.0,
+            params=values,
+            dt=0.1,
+            x0=x0,
+            modes=modes,
+            sensors=SensorSet.from_parameters(values),
+        )
+
+
+def test_sensor_base_period_must_divide_dt(values) -> None:
+    plant = build_powertrain("mvem")
+    sensors = SensorSet.from_parameters({"sensors.crank_trace_period": 0.03})
+    message = r"sensor base period 0\.01 s must divide dt = 0\.015"
+    with pytest.raises(SimulationError, match=message):
+        simulate_closed_loop(plant, _ReadsExhaust(), 1.0, params=values, dt=0.015, sensors=sensors)
+
+
+def test_ekf_learns_an_unannounced_grade_and_payload(values) -> None:
+    """3 % grade and +20 % mass unknown to the throttle MPC, UDDS 300-360 s (a stop and a
+    launch: the launch's acceleration is what separates the mass from the grade)."""
+    run = run_closed_loop(
+        "throttle-mpc",
+        load_cycle("udds"),
+        start=300,
+        duration=60,
+        sensors=SensorSet.from_parameters(values),
+        road_grade=grade_rad(3.0),
+        plant_overrides={"vehicle.m": 1.2 * float(values["vehicle.m"])},
+    )
+    t = run.run.t
+    est = [a.info["estimate"] for a in run.run.actions]
+    grade = np.array([100 * math.tan(e["grade"]) for e in est])
+    mass = np.array([e["mass_factor"] for e in est])
+    # measured: grade 2.9-3.2 % while cruising (t 5-35 s), 3.56 % at 60 s; mass 1.177
+    cruise = (t > 5) & (t < 35)
+    assert np.all(np.abs(grade[cruise] - 3.0) < 0.5)
+    assert abs(grade[-1] - 3.0) < 1.0
+    assert mass[-1] == pytest.approx(1.2, rel=0.05)
+    # the mass is held where it cannot be told from the grade (measured 1.00-1.03)
+    assert np.all(np.abs(mass[cruise] - 1.0) < 0.05)
+    assert run.kpis.speed_rms_error_kmh < 0.6  # measured 0.31
