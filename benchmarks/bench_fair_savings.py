@@ -12,7 +12,10 @@ shifts. Per standard cycle (full length) the figures are, for ``production``, ``
 - ``<cycle>_<controller>_equal_tracking``: 1 when the tracking and shift conditions
   above hold against production, else 0 (a saving without it is not one);
 - ``<cycle>_dp_mpc_vs_dp``: (DP-MPC fuel − DP fuel) / DP fuel [%] (the DP's gears
-  replayed with the MPC's pedals against the DP with the baseline driver's pedals).
+  replayed with the MPC's pedals against the DP with the baseline driver's pedals);
+- ``<cycle>_shift_mpc_vs_dp_mpc``: (shift-MPC fuel − DP-MPC fuel) / DP-MPC fuel [%]: the
+  online gear planner against the offline DP optimum's gears, both with the same throttle
+  MPC on the pedals (the like-for-like gap of the planner to the optimum).
 
 The full run is ~25 min of CPU on the 2-core machine (the MPCs take 2–4 min per cycle);
 ``--quick`` runs UDDS 0–300 s only. Run
@@ -73,6 +76,12 @@ def run(quick: bool) -> Iterator[Figure]:
                 )
         dp, dp_mpc = kpis["dp"].fuel_g, kpis["dp-mpc"].fuel_g
         yield Figure(f"{name}_dp_mpc_vs_dp", 100.0 * (dp_mpc - dp) / dp, "% (DP-MPC vs DP)")
+        online = kpis["shift-mpc"].fuel_g
+        yield Figure(
+            f"{name}_shift_mpc_vs_dp_mpc",
+            100.0 * (online - dp_mpc) / dp_mpc,
+            "% (shift-MPC vs DP-MPC: online planner vs DP gears, same throttle MPC)",
+        )
 
 
 if __name__ == "__main__":

@@ -157,7 +157,14 @@ def _shift_mpc(ctx: ControllerContext, *, replay_dp: bool) -> Controller:
     from ptctrl.mpc.shift_mpc import WEIGHTS, ShiftMpc, ShiftMpcSettings
 
     opts = dict(ctx.options)
-    keys = ("gear_method", "throttle", "horizon_s", "max_shifts")
+    keys = (
+        "gear_method",
+        "throttle",
+        "horizon_s",
+        "max_shifts",
+        "distance_time_constant_s",
+        "distance_offset_max",
+    )
     settings = ShiftMpcSettings(
         **{k: opts[k] for k in keys if k in opts},
         costs=DpSettings(**dict(opts.get("costs", {}))),

@@ -58,6 +58,7 @@ from ptctrl.controllers.shift_guard import ShiftGuard
 from ptctrl.cycles import DriveCycle
 from ptctrl.errors import PtctrlError
 from ptctrl.mpc.control_model import gear_parameters
+from ptctrl.mpc.distance_tracking import DistanceTracking
 from ptctrl.mpc.dp import (
     N_STATES,
     DpResult,
@@ -124,6 +125,11 @@ class ShiftMpcSettings:
         Penalties and rules shared with the offline DP (:class:`~ptctrl.mpc.dp.DpSettings`).
     nlp_shift_stages
         Stages of the throttle-MPC horizon at which the ``"nlp"`` method tries a shift.
+    distance_time_constant_s
+        Time constant of the position feedback on the throttle MPC's speed reference
+        [s] (:class:`~ptctrl.mpc.distance_tracking.DistanceTracking`); ``0``: none.
+    distance_offset_max
+        Largest shift of the speed reference by that feedback [m/s].
     """
 
     horizon_s: float = 30.0
@@ -132,6 +138,8 @@ class ShiftMpcSettings:
     throttle: str = "mpc"
     costs: DpSettings = field(default_factory=DpSettings)
     nlp_shift_stages: tuple[int, ...] = (0, 10)
+    distance_time_constant_s: float = 0.0
+    distance_offset_max: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -360,6 +368,13 @@ class ShiftMpc:
         self.guard = guard or ShiftGuard.from_parameters(self._params, self.qs.constraints)
         self.preview = PreviewCosts(self.qs, self.settings.costs.dt, self.grade)
         self.initial_gear = int(initial_gear)
+        self.distance = (
+            DistanceTracking(
+                self.settings.distance_time_constant_s, self.settings.distance_offset_max
+            )
+            if self.settings.distance_time_constant_s > 0.0
+            else None
+        )
         self._gears = [gear_parameters(self._params, g) for g in range(1, N_GEARS + 1)]
         self.receding_horizon = RecedingHorizon(self._params, self.problem)
         if self.settings.throttle == "mpc" or self.settings.gear_method == "nlp":
@@ -388,6 +403,8 @@ class ShiftMpc:
         self.lockup.reset()
         self.guard.reset(self.initial_gear)
         self.preview.reset()
+        if self.distance is not None:
+            self.distance.reset()
         self.gear = self.initial_gear
         self.receding_horizon.reset()
         self._gear_fallbacks = 0
@@ -398,6 +415,8 @@ class ShiftMpc:
         t0 = time.perf_counter()
         v = float(y["vehicle.v"])
         info: dict[str, Any] = {}
+        if self.distance is not None:
+            info["distance_error_m"] = self.distance.update(t, v, float(self.cycle.speed_at(t)))
         driver_pedals = self.driver.pedals(t, v)
         self.schedule.update(t, v)  # kept current for the gear fallback
         request, engage = self._plan_gears(t, v, info)
@@ -537,7 +556,8 @@ class ShiftMpc:
 
     # -- throttle MPC -----------------------------------------------------------------
     def _v_ref(self, t: float, N: int) -> np.ndarray:
-        return np.asarray(self.cycle.speed_at(t + self.problem.sample_time * np.arange(N + 1)))
+        v_ref = np.asarray(self.cycle.speed_at(t + self.problem.sample_time * np.arange(N + 1)))
+        return v_ref if self.distance is None else self.distance.reference(v_ref)
 
     def _stage_parameters(
         self, y: Mapping[str, float], gears: np.ndarray, v_ref: np.ndarray
