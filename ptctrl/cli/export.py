@@ -39,11 +39,13 @@ examples:
   ptctrl export mpc --controller throttle-mpc --out mpc_c
   cd mpc_c && cc -O2 *.c -lm -o harness && ./harness recorded_steps.txt
 
-Writes C99 sources (no Python, no allocation in the step): rti_open.c/rti_locked.c
-(CasADi-generated steps of the two control-model variants, converter open and locked),
-ptctrl_mpc.h (the documented interface: inputs, outputs, units, sample time, buffer
-sizes, static memory), ptctrl_mpc.c (static work arrays) and main.c (a harness replaying
-recorded inputs and printing the outputs and the p50/p99 step time).
+Writes C99 sources (no Python, no allocation in the step): rti_qp_open.c and
+rti_qp_locked.c (CasADi-generated linearisation and condensed QP of the two
+control-model variants, converter open and locked), ptctrl_qp.c (ptctrl's dense
+interior-point QP solver), ptctrl_mpc.h (the documented interface: inputs, outputs,
+units, sample time, buffer sizes, static memory), ptctrl_mpc.c (static buffers, the
+step entry points) and main.c (a harness replaying recorded inputs and printing the
+outputs, the p50/p99 step time and the static memory).
 """
 
 
@@ -113,8 +115,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "mpc",
         help="the throttle MPC's real-time-iteration step as standalone C",
         description=(
-            "Write the MPC's real-time-iteration step (linearisation, QP by CasADi's qrqp,"
-            " update) as standalone C with a documented header and a timing harness."
+            "Write the MPC's real-time-iteration step (linearisation, condensed QP solved by"
+            " ptctrl's interior-point QP solver, update) as standalone C with a documented"
+            " header and a timing harness."
         ),
         epilog=MPC_EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -148,6 +151,7 @@ def _run_mpc(args: argparse.Namespace) -> int:
     for variant, sz in result.sizes.items():
         print(
             f"  {variant:7s} nX={sz['nX']} N={sz['N']} n_w={sz['n_w']} n_lam={sz['n_lam']}"
+            f" QP {sz['nz']} inputs x {sz['n_lam']} rows,"
             f" static memory {sz['static_bytes'] / 1024:.0f} KiB"
         )
     print(f"  files   {', '.join(result.files)}")

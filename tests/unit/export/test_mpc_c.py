@@ -1,22 +1,24 @@
-"""The exported MPC step (ptctrl.export.mpc_c): what it builds, and that its condensed QP is
-the real-time iteration's QP.
-
-The comparison of the generated C with the Python step over recorded closed-loop states
-is not here yet: CasADi 3.8's qrqp (the QP solver that generates as C) stalls in its
-active-set iterations on many of the recorded QPs (see the module and the session report).
+"""The exported MPC step (ptctrl.export.mpc_c) and its QP solver (ptctrl.export.dense_qp,
+templates/ptctrl_qp.c): the QP solver meets the KKT conditions, the C solver is the Python
+algorithm, the exported step is the real-time iteration's step, and the generated C
+reproduces the Python step on recorded closed-loop states.
 """
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ptctrl.errors import PtctrlError
-from ptctrl.export.mpc_c import export_mpc, rti_step_function
-from ptctrl.mpc.receding_horizon import RecedingHorizon
+from ptctrl.export.dense_qp import solve_dense_qp
+from ptctrl.export.mpc_c import RtiStep, build_exported, export_mpc, write_qp_solver
+
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
 def test_shift_mpc_is_refused_with_one_line():
@@ -41,17 +43,104 @@ def test_shift_mpc_is_refused_with_one_line():
     assert len(proc.stderr.strip().splitlines()) == 1
 
 
-def test_condensed_qp_reproduces_the_sparse_rti_step(monkeypatch):
-    """The step's condensed QP (states eliminated through the linearised gaps), solved by
-    qpOASES in CasADi's VM, gives the sparse RTI's (rti-hpipm's) new iterate on states
-    recorded from a closed loop (UDDS from 30 s, 3 s): condensing changes the QP's form,
-    not its solution (both QPs strictly convex in the inputs). Bound: 1e-6 absolute on
-    the scaled iterate (O(1) entries; HPIPM's own tolerance is about 1e-8)."""
+def _random_qp(seed: int, n: int = 12, m: int = 8) -> tuple[np.ndarray, ...]:
+    """A strictly convex QP with two-sided, one-sided and absent rows and bounds, some
+    zeros in A (the solver skips them), and a minimiser outside the box (active sides)."""
+    rng = np.random.default_rng(seed)
+    M = rng.normal(size=(n, n))
+    H = M @ M.T / n + 0.1 * np.eye(n)
+    g = 3.0 * rng.normal(size=n)
+    A = rng.normal(size=(m, n)) * (rng.random((m, n)) < 0.6)
+    lba = np.where(rng.random(m) < 0.3, -np.inf, -rng.random(m))
+    uba = np.where(rng.random(m) < 0.3, np.inf, rng.random(m))
+    lbx = np.where(rng.random(n) < 0.2, -np.inf, -1.0)
+    ubx = np.where(rng.random(n) < 0.5, np.inf, 0.5)
+    return H, g, A, lba, uba, lbx, ubx
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dense_qp_meets_the_kkt_conditions(seed):
+    H, g, A, lba, uba, lbx, ubx = _random_qp(seed)
+    r = solve_dense_qp(H, g, A, lba, uba, lbx, ubx)
+    assert r.converged, r.iterations
+    x, la, lx = r.x, r.lam_a, r.lam_x
+    Ax = A @ x
+    # stationarity and feasibility to the solver's tolerances (1e-12 residual)
+    assert np.max(np.abs(H @ x + g + A.T @ la + lx)) <= 1e-10
+    assert np.all(Ax >= lba - 1e-10)
+    assert np.all(Ax <= uba + 1e-10)
+    assert np.all(x >= lbx - 1e-10)
+    assert np.all(x <= ubx + 1e-10)
+    # complementarity: a multiplier only on a side that is active (its sign says which)
+    for val, lam, lo, hi in ((Ax, la, lba, uba), (x, lx, lbx, ubx)):
+        assert np.all(np.maximum(lam, 0) * np.minimum(hi - val, 1e3) <= 1e-10)
+        assert np.all(np.maximum(-lam, 0) * np.minimum(val - lo, 1e3) <= 1e-10)
+    assert np.any(np.abs(lx) > 1e-3) or np.any(np.abs(la) > 1e-3)  # constraints bite
+
+
+_QP_MAIN = r"""
+#include <stdio.h>
+#include "ptctrl_qp.h"
+static double H[400], g[20], A[400], lba[20], uba[20], lbx[20], ubx[20], x[20], la[20], lx[20];
+static double work[PTCTRL_QP_WORK_DOUBLES(20, 20)];
+static int iwork[PTCTRL_QP_WORK_INTS(20, 20)];
+static void rd(double* v, int k) { for (int i = 0; i < k; ++i) scanf("%lf", &v[i]); }
+int main(void) {
+  int n, m, it;
+  while (scanf("%d %d", &n, &m) == 2) {
+    rd(H, n * n); rd(g, n); rd(A, m * n); rd(lba, m); rd(uba, m); rd(lbx, n); rd(ubx, n);
+    int flag = ptctrl_qp_solve(n, m, H, g, A, lba, uba, lbx, ubx, x, la, lx, &it, work, iwork);
+    printf("%d %d", flag, it);
+    for (int i = 0; i < n; ++i) printf(" %.17g", x[i]);
+    for (int i = 0; i < m; ++i) printf(" %.17g", la[i]);
+    for (int i = 0; i < n; ++i) printf(" %.17g", lx[i]);
+    printf("\n");
+  }
+  return 0;
+}
+"""
+
+
+def _c_text(v: np.ndarray) -> str:
+    return " ".join("inf" if x == np.inf else "-inf" if x == -np.inf else repr(float(x)) for x in v)
+
+
+@needs_cc
+def test_c_qp_solver_is_the_python_algorithm(tmp_path: Path):
+    """templates/ptctrl_qp.c and dense_qp.solve_dense_qp on the same QPs: the same
+    iteration count and the same solution and multipliers to rounding (1e-9)."""
+    write_qp_solver(tmp_path)
+    (tmp_path / "main.c").write_text(_QP_MAIN)
+    subprocess.run(
+        ["cc", "-O2", "main.c", "ptctrl_qp.c", "-lm", "-o", "qp"], cwd=tmp_path, check=True
+    )
+    qps = [_random_qp(seed) for seed in range(6)]
+    lines = []
+    for H, g, A, lba, uba, lbx, ubx in qps:
+        parts = [H.ravel(order="F"), g, A.ravel(order="F"), lba, uba, lbx, ubx]
+        lines.append(f"{g.size} {A.shape[0]} " + " ".join(_c_text(p) for p in parts))
+    proc = subprocess.run(
+        [str(tmp_path / "qp")], input="\n".join(lines) + "\n", capture_output=True, text=True
+    )
+    rows = proc.stdout.splitlines()
+    assert len(rows) == len(qps)
+    for row, qp in zip(rows, qps, strict=True):
+        vals = row.split()
+        r = solve_dense_qp(*qp)
+        assert int(vals[0]) == 0
+        assert int(vals[1]) == r.iterations
+        c = np.array(vals[2:], float)
+        py = np.concatenate([r.x, r.lam_a, r.lam_x])
+        assert np.max(np.abs(c - py)) <= 1e-9
+
+
+def _record(start: float, duration: float) -> tuple[list, object]:
+    """(variant, w0, p, lam) of every throttle-MPC solve of a closed loop on UDDS."""
     import ptctrl.evaluation.runner as runner
     from ptctrl.cycles import load_cycle
 
-    records: list[tuple[str, np.ndarray, np.ndarray, np.ndarray | None]] = []
-    made: dict[str, object] = {}
+    records: list = []
+    made: dict = {}
     make = runner.make_controller
 
     def recording(name, ctx):
@@ -62,20 +151,70 @@ def test_condensed_qp_reproduces_the_sparse_rti_step(monkeypatch):
         made["ctrl"] = ctrl
         return ctrl
 
-    monkeypatch.setattr(runner, "make_controller", recording)
-    runner.run_closed_loop("throttle-mpc", load_cycle("udds"), start=30.0, duration=3.0)
-    rh: RecedingHorizon = made["ctrl"].receding_horizon  # type: ignore[attr-defined]
+    runner.make_controller = recording
+    try:
+        runner.run_closed_loop("throttle-mpc", load_cycle("udds"), start=start, duration=duration)
+    finally:
+        runner.make_controller = make
+    return records, made["ctrl"].receding_horizon  # type: ignore[attr-defined]
+
+
+def test_exported_step_is_the_rti_step_of_rti_hpipm():
+    """The step (condensed QP, interior point) against rti-hpipm's sparse RTI step on
+    states recorded from a closed loop (UDDS from 30 s, 3 s): the same QP, so the same
+    new iterate to the two solvers' tolerances. Measured: 2.5e-6 on the scaled iterate
+    (O(1) entries; HPIPM stops at its own tolerance); bound 1e-5."""
+    records, rh = _record(30.0, 3.0)
     assert len(records) >= 25
-    steps = {}
+    steps: dict[str, RtiStep] = {}
     worst = 0.0
     for v, w0, p, lam in records:
-        var = rh.variant(v)
+        var = rh.variant(v)  # type: ignore[attr-defined]
         tr = var.tr
-        if v not in steps:
-            steps[v] = rti_step_function(tr, f"check_{v}", "qpoases")
+        step = steps.setdefault(v, RtiStep(tr))
         ref = var.solver.solve(w0, p, lam)
         assert ref.success
-        P = tr.stage_parameters(p).T
-        out = [np.array(o).ravel() for o in steps[v](p[: tr.nX], P, w0, np.zeros(tr.N * tr.nh))]
-        worst = max(worst, float(np.max(np.abs(out[1] - ref.w))))
+        _pedals, w, _ = step.step(p[: tr.nX], tr.stage_parameters(p), w0)
+        assert step.last is not None
+        assert step.last.converged
+        worst = max(worst, float(np.max(np.abs(w - ref.w))))
+    assert worst <= 1e-5, worst
+
+
+@needs_cc
+@pytest.mark.slow
+def test_generated_c_matches_the_python_step_over_1000_recorded_steps(tmp_path: Path):
+    """Build the export with cc -O2 *.c -lm, replay >= 1000 closed-loop steps (UDDS from
+    30 s, 101 s) through its harness, compare every output (pedals, iterate, multipliers)
+    with RtiStep's: relative difference <= 1e-6 (absolute floor 1e-6 for entries near 0);
+    every C step converged (return 0); the static memory the C reports is the header's.
+    Measured: about 1e-12."""
+    records, rh = _record(30.0, 101.0)
+    assert len(records) >= 1000
+    exp = export_mpc(tmp_path / "mpc")
+    exe = build_exported(exp.directory)
+    steps: dict[str, RtiStep] = {}
+    lines, refs = [], []
+    for v, w0, p, _ in records:
+        tr = rh.variant(v).tr  # type: ignore[attr-defined]
+        step = steps.setdefault(v, RtiStep(tr))
+        P = np.asarray(tr.stage_parameters(p), float)
+        lam0 = np.zeros(tr.N * tr.nh)
+        inputs = np.concatenate([p[: tr.nX], P.ravel(), w0, lam0])
+        lines.append(("1 " if v == "locked" else "0 ") + " ".join(repr(float(x)) for x in inputs))
+        refs.append(np.concatenate(step.step(p[: tr.nX], P, w0)))
+    data = tmp_path / "in.txt"
+    data.write_text("\n".join(lines) + "\n")
+    proc = subprocess.run([str(exe), str(data)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "returned" not in proc.stderr, proc.stderr
+    # the header's memory figures are the C's sizeof of its static arrays
+    static = int(proc.stderr.split("static_memory_bytes")[1].split()[0])
+    assert static == sum(sz["static_bytes"] for sz in exp.sizes.values())
+    rows = proc.stdout.splitlines()
+    assert len(rows) == len(refs)
+    worst = 0.0
+    for row, ref in zip(rows, refs, strict=True):
+        c = np.array(row.split(), float)
+        worst = max(worst, float(np.max(np.abs(c - ref) / np.maximum(np.abs(ref), 1e-6))))
     assert worst <= 1e-6, worst
