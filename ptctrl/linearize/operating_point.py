@@ -156,7 +156,16 @@ class TrimProblem:
             "trim",
             "newton",
             self.residual,
-            {"error_on_fail": False, "abstol": 1e-12, "abstolStep": 1e-14, "max_iter": 100},
+            {
+                "error_on_fail": False,
+                "abstol": 1e-12,
+                "abstolStep": 1e-14,
+                "max_iter": 100,
+                # a Newton step may leave the model's domain (NaN); the solver backs off
+                # or the least-squares fallback takes over, and the caller reports the
+                # outcome in one line: CasADi's own warnings would only reach the terminal
+                "show_eval_warnings": False,
+            },
         )
         # map back to the DAE's x, z, u
         x_full = (
@@ -239,6 +248,7 @@ class TrimProblem:
                 "ipopt.tol": 1e-14,
                 "ipopt.sb": "yes",
                 "error_on_fail": False,
+                "show_eval_warnings": False,
             },
         )
         w0 = np.where(np.isfinite(w0), w0, 0.0)

@@ -113,3 +113,13 @@ def test_start_beyond_the_start_gear_saturates_to_a_lower_gear():
     assert run.controller.initial_gear == 3
     assert first_seconds_error(run) <= MAX_ERROR_KMH
     assert run.kpis.drivability_violations_total == 0
+
+
+def test_braking_start_trims_without_casadi_warnings(capfd):
+    """UDDS at 325 s (30 km/h, −0.67 m/s²): the trim's Newton steps leave the model's
+    domain on the way (NaN, then the least-squares fallback); that stays inside the solver,
+    nothing of CasADi's reaches the terminal (before the fix: seven NaN warnings)."""
+    run = run_closed_loop("production", load_cycle("udds"), start=325.0, duration=2.0)
+    assert first_seconds_error(run) <= MAX_ERROR_KMH
+    out, err = capfd.readouterr()
+    assert "CasADi" not in out + err
