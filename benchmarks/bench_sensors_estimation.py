@@ -1,9 +1,11 @@
 """A controller on sensors (with the road-grade and mass EKF) against the same controller
 on truth, under an unannounced grade profile and a payload unknown to the controller.
 
-Scenario (issue 17): the plant's grade runs 0 → +6 % → −6 % → 0 (ramps of ``--ramp`` s,
-holds of ``--hold`` s, starting ``--lead`` s into the run) and its mass is ``--mass``
-times the controller's. Three runs of ``--controller`` on ``--cycle`` from ``--start``
+Scenario (issue 17): the plant's grade runs 0 → +6 % → −6 % → 0 along the road (ramps
+of ``--ramp`` m, holds of ``--hold`` m, from ``--lead`` m; the distance is the reference
+trace's, which the car follows within its tracking error; ``--profile time`` takes the
+breakpoints as seconds instead, with the road changing under a car at rest) and its mass
+is ``--mass`` times the controller's. Three runs of ``--controller`` on ``--cycle`` from ``--start``
 for ``--duration`` s:
 
 - ``truth``: the plant's signals, the grade announced 0 (the controller's default view);
@@ -32,15 +34,36 @@ from typing import Any
 import numpy as np
 
 
-def grade_profile(lead: float, ramp: float, hold: float, peak_percent: float) -> Any:
-    """The plant's grade [rad] as a function of time [s]: 0 → +peak → −peak → 0."""
-    t = np.cumsum([0.0, lead, ramp, hold, 2 * ramp, hold, ramp])
+def grade_profile(
+    lead: float, ramp: float, hold: float, peak_percent: float, distance: Any = None
+) -> Any:
+    """The plant's grade [rad] as a function of time [s]: 0 → +peak → −peak → 0.
+
+    With ``distance`` (a function of time [s] → distance [m]) the breakpoints ``lead``,
+    ``ramp`` and ``hold`` are distances [m] along the road: a road's grade does not
+    change under a car at rest.
+    """
+    x = np.cumsum([0.0, lead, ramp, hold, 2 * ramp, hold, ramp])
     g = np.array([0.0, 0.0, 1.0, 1.0, -1.0, -1.0, 0.0]) * peak_percent / 100.0
 
     def grade(time_s: float) -> float:
-        return float(math.atan(np.interp(time_s, t, g)))
+        at = time_s if distance is None else distance(time_s)
+        return float(math.atan(np.interp(at, x, g)))
 
     return grade
+
+
+def trace_distance(cycle: Any, start: float) -> Any:
+    """Distance [m] of the reference trace from ``start`` as a function of run time [s]
+    (the car follows the trace within its tracking error)."""
+    t = np.arange(start, cycle.duration + 0.05, 0.05)
+    v = np.asarray(cycle.speed_at(t), float)
+    s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * 0.05)])
+
+    def distance(time_s: float) -> float:
+        return float(np.interp(time_s, t - start, s))
+
+    return distance
 
 
 class Oracle:
@@ -78,9 +101,10 @@ def main() -> None:
     ap.add_argument("--controller", default="shift-mpc")
     ap.add_argument("--start", type=float, default=0.0)
     ap.add_argument("--duration", type=float, default=None)
-    ap.add_argument("--lead", type=float, default=60.0)
-    ap.add_argument("--ramp", type=float, default=15.0)
-    ap.add_argument("--hold", type=float, default=60.0)
+    ap.add_argument("--profile", choices=("distance", "time"), default="distance")
+    ap.add_argument("--lead", type=float, default=1000.0, help="[m] (or [s] with time)")
+    ap.add_argument("--ramp", type=float, default=150.0, help="[m] (or [s])")
+    ap.add_argument("--hold", type=float, default=2000.0, help="[m] (or [s])")
     ap.add_argument("--peak", type=float, default=6.0, help="grade [%%]")
     ap.add_argument("--mass", type=float, default=1.2, help="plant mass / controller's")
     ap.add_argument("--settle", type=float, default=30.0)
@@ -91,7 +115,8 @@ def main() -> None:
     cycle = load_cycle(args.cycle)
     values = default_parameters()
     road = RoadLoad.from_parameters(values)
-    grade = grade_profile(args.lead, args.ramp, args.hold, args.peak)
+    along = trace_distance(cycle, args.start) if args.profile == "distance" else None
+    grade = grade_profile(args.lead, args.ramp, args.hold, args.peak, along)
     common = dict(
         start=args.start,
         duration=args.duration,

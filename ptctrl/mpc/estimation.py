@@ -174,9 +174,11 @@ class RoadEkfTuning:
     Attributes
     ----------
     grade_walk
-        Random walk of the grade per √s [rad/√s]. A road changes grade over tens of
-        metres: 0 → 6 % within ~10 s is 6e-3 rad/s; 1e-2 rad/√s lets the estimate follow
-        such a ramp within ~2 s while the speed noise over 1 s moves it < 0.1 %.
+        Random walk of the grade per √m travelled [rad/√m]: the grade changes with the
+        distance, not the time (at rest it cannot change under the car). A road ramps
+        from 0 to 6 % over ~100 m (6e-4 rad/m); 5e-3 rad/√m follows such a ramp with a lag
+        of ~1 s at 10 m/s (measured: 2.5 s lag at 1e-2 rad/√s per time, ≈ 3e-3 per √m at
+        10 m/s).
     mass_walk
         Random walk of the mass factor per √s [1/√s]: the mass is constant over a trip
         (a slow walk keeps the filter from locking); 1e-3/√s: ±1 % over 100 s.
@@ -195,7 +197,7 @@ class RoadEkfTuning:
         wind-up; engine speed: the converter reductions; pressure: the manifold model).
     """
 
-    grade_walk: float = 1e-2
+    grade_walk: float = 5e-3
     mass_walk: float = 1e-3
     mass_initial: float = 0.2
     grade_initial: float = 0.06
@@ -299,12 +301,13 @@ class RoadGradeMassEkf:
             self._funcs[variant] = (step, meas, names)
         return self._funcs[variant]
 
-    def _process_cov(self, names: tuple[str, ...]) -> np.ndarray:
+    def _process_cov(self, names: tuple[str, ...], speed: float) -> np.ndarray:
         from ptctrl.mpc.control_model import SCALES
 
         tn, sq = self.tuning, np.sqrt(self.dt)
         std = [tn.state_walk * SCALES.get(n, 1.0) * sq for n in names[:-2]]
-        return np.diag(np.array([*std, tn.grade_walk * sq, tn.mass_walk * sq]) ** 2)
+        grade = tn.grade_walk * np.sqrt(abs(speed) * self.dt)  # per distance travelled
+        return np.diag(np.array([*std, grade, tn.mass_walk * sq]) ** 2)
 
     # -- filter -------------------------------------------------------------------------
     def reset(self) -> None:
@@ -407,8 +410,9 @@ class RoadGradeMassEkf:
         step, _, names = self._functions(self.variant)
         xn, A = step(self.x, np.asarray(u, float)[:2], q)
         A = np.array(A)
+        speed = float(self.x[names.index("vehicle.v")])
         self.x = np.array(xn).ravel()
-        Q = self._process_cov(names)
+        Q = self._process_cov(names, speed)
         if not adapt:
             Q[-2:, -2:] = 0.0
         elif not adapt_mass:
@@ -431,6 +435,13 @@ class RoadGradeMassEkf:
         if self.P is None:
             return math.nan, math.nan
         return float(np.sqrt(self.P[-2, -2])), float(np.sqrt(self.P[-1, -1]))
+
+    def state_std(self, name: str) -> float:
+        """Standard deviation of the estimate of state ``name`` (NaN before the first)."""
+        if self.P is None:
+            return math.nan
+        i = self.names.index(name)
+        return float(np.sqrt(self.P[i, i]))
 
     def equivalent_grade(self) -> float:
         """The grade [rad] at which the model's car (its mass) meets the estimated car's
@@ -602,5 +613,7 @@ class SensorFeedback:
             "variant": variant,
             "adapt": self._adapt,
             "adapt_mass": self._adapt_mass,
+            "vehicle.v": est["vehicle.v"],
+            "vehicle.v_std": ekf.state_std("vehicle.v"),
         }
         return Action(action.inputs, action.modes, info)
