@@ -28,7 +28,8 @@ def test_reference_is_left_alone_where_the_trace_stands() -> None:
     ref = d.reference(np.array([0.0, 1.0, 5.0, 12.0]))
     np.testing.assert_allclose(ref, [0.0, 1.0, 5.5, 12.5])
     d.reset()
-    assert d.error == 0.0 and d.offset == 0.0
+    assert d.error == 0.0
+    assert d.offset == 0.0
 
 
 def test_closed_loop_error_decays_with_the_time_constant() -> None:
