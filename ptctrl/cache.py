@@ -32,6 +32,7 @@ nothing, and the eviction order is the order of creation.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
 import shlex
@@ -50,14 +51,18 @@ from ptctrl.errors import PtctrlError
 from ptctrl.progress import check_interrupt, note
 
 __all__ = [
+    "DEFAULT_JIT_FLAGS",
     "DEFAULT_MAX_MB",
+    "BackgroundLibrary",
     "CacheInfo",
+    "background_library",
     "cache_dir",
     "cache_info",
     "cached_jit_function",
     "clear_cache",
     "compiler_available",
     "enforce_size_bound",
+    "finish_background",
     "jit_function",
     "jit_integrator",
     "jit_options",
@@ -223,7 +228,13 @@ def _compiler() -> str:
 
 
 # -- shell JIT, binary embedded in the serialised function ---------------------------------
-def jit_options(folder: str, name: str) -> dict[str, Any]:
+#: Optimisation flags of the shell JIT unless a caller asks for others.
+DEFAULT_JIT_FLAGS = ("-O2",)
+
+
+def jit_options(
+    folder: str, name: str, flags: tuple[str, ...] = DEFAULT_JIT_FLAGS
+) -> dict[str, Any]:
     """CasADi options that compile a function's generated C in ``folder`` (shell JIT, ``-O2``).
 
     The binary is embedded in the serialised function (``jit_serialize="embed"``), so a
@@ -237,7 +248,7 @@ def jit_options(folder: str, name: str) -> dict[str, Any]:
         "jit_cleanup": False,
         "jit_name": name,
         "jit_options": {
-            "flags": ["-O2"],
+            "flags": list(flags),
             "directory": folder + os.sep,
             "verbose": False,
             "cleanup": False,  # the temporary folder goes as a whole
@@ -246,7 +257,10 @@ def jit_options(folder: str, name: str) -> dict[str, Any]:
 
 
 def cached_jit_function(
-    name: str, key: str, build: Callable[[dict[str, Any]], ca.Function]
+    name: str,
+    key: str,
+    build: Callable[[dict[str, Any]], ca.Function],
+    flags: tuple[str, ...] = DEFAULT_JIT_FLAGS,
 ) -> tuple[ca.Function, float]:
     """``build(jit_options)`` once, kept in the cache as ``<name>-<key>.casadi``.
 
@@ -260,12 +274,17 @@ def cached_jit_function(
     build
         Builds the function with the given JIT options (see :func:`jit_options`); called
         with the working directory in a temporary folder of the cache.
+    flags
+        Compiler optimisation flags; flags other than :data:`DEFAULT_JIT_FLAGS` are part
+        of the file name's key (the default keeps the keys of existing entries).
 
     Returns
     -------
     (function, compile_time_s)
         ``compile_time_s`` is 0 for a cache hit.
     """
+    if tuple(flags) != DEFAULT_JIT_FLAGS:
+        key = hashlib.sha256(f"{key} {' '.join(flags)}".encode()).hexdigest()[:32]
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}-{key}.casadi"
@@ -279,7 +298,7 @@ def cached_jit_function(
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
         # marks a folder in use (see _remove_extracted)
         (Path(tmp) / _BUILDING).touch()
-        opts = jit_options(tmp, name)
+        opts = jit_options(tmp, name, tuple(flags))
         wrapper = _compiler_wrapper(Path(tmp))
         opts["jit_options"].update(compiler=str(wrapper), linker=str(wrapper))
         # CasADi writes the generated C into the working directory: work in the temp folder
@@ -381,7 +400,11 @@ def _remove_extracted(folder: Path) -> None:
 
 
 def jit_integrator(
-    name: str, solver: str, dae: dict[str, ca.SX], opts: dict[str, Any]
+    name: str,
+    solver: str,
+    dae: dict[str, ca.SX],
+    opts: dict[str, Any],
+    flags: tuple[str, ...] = DEFAULT_JIT_FLAGS,
 ) -> tuple[ca.Function, float]:
     """A JIT-compiled integrator of ``dae`` over ``[0, 1]``, from the cache when possible.
 
@@ -407,10 +430,13 @@ def jit_integrator(
         name,
         h.hexdigest()[:32],
         lambda jit: ca.integrator(name, solver, dae, 0.0, 1.0, {**opts, **jit}),
+        flags,
     )
 
 
-def jit_function(fn: ca.Function) -> tuple[ca.Function, float]:
+def jit_function(
+    fn: ca.Function, flags: tuple[str, ...] = DEFAULT_JIT_FLAGS
+) -> tuple[ca.Function, float]:
     """``fn`` (an SX function) JIT-compiled, from the cache when possible.
 
     For the small functions called at every step and event (guards and their rates, state
@@ -432,6 +458,7 @@ def jit_function(fn: ca.Function) -> tuple[ca.Function, float]:
         name,
         h.hexdigest()[:32],
         lambda jit: ca.Function(name, ins, outs, fn.name_in(), fn.name_out(), jit),
+        flags,
     )
 
 
@@ -497,3 +524,183 @@ def _build_library(fn: ca.Function, lib: Path, flags: tuple[str, ...]) -> None:
             capture_output=True,
         )
         staging.replace(lib)  # atomic (same folder): parallel runs never load half a file
+
+
+# -- shared library built by a background compiler -----------------------------------------
+#: Background compilers allowed at once (one core of a shared 2-core machine).
+MAX_BACKGROUND = 1
+_RUNNING: list[BackgroundLibrary] = []
+_WAITING: list[BackgroundLibrary] = []
+
+
+class BackgroundLibrary:
+    """``fn`` as a compiled external, built by a compiler process while the caller goes on.
+
+    Made by :func:`background_library`. :meth:`result` never blocks: ``None`` while the
+    library is queued or compiling, then the loaded external (or ``fn`` itself if the
+    compile failed, so a caller that swaps it in loses nothing). The library lands in the
+    cache under the same key as :func:`shared_library_function`'s, so a later run loads it
+    at once and writes nothing.
+    """
+
+    def __init__(self, fn: ca.Function, key: str, lib: Path, flags: tuple[str, ...]) -> None:
+        self.function = fn
+        self.key = key
+        self.lib = lib
+        self.flags = flags
+        self._proc: subprocess.Popen[bytes] | None = None
+        self._tmp: Path | None = None
+        self._done: ca.Function | None = None
+
+    def _start(self) -> None:
+        folder = self.lib.parent
+        self._tmp = Path(tempfile.mkdtemp(dir=folder))
+        (self._tmp / _BUILDING).touch()
+        source = self._tmp / f"{self.function.name()}.c"
+        cg = ca.CodeGenerator(source.name, {"with_header": False})
+        cg.add(self.function)
+        cwd = os.getcwd()
+        os.chdir(self._tmp)
+        try:
+            cg.generate()
+        finally:
+            os.chdir(cwd)
+        n_queued = len(_WAITING)
+        _announce(
+            f"{self.function.name()} in the background"
+            + (f", {n_queued} more queued" if n_queued else "")
+        )
+        self._proc = subprocess.Popen(
+            [_compiler(), *self.flags, "-fPIC", "-shared", str(source), "-o", "lib.so", "-lm"],
+            cwd=self._tmp,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        _RUNNING.append(self)
+
+    def _finish(self, ok: bool) -> None:
+        assert self._tmp is not None
+        if self in _RUNNING:
+            _RUNNING.remove(self)
+        try:
+            if ok:
+                (self._tmp / "lib.so").replace(self.lib)  # atomic (same folder)
+                enforce_size_bound(keep=self.lib)
+        finally:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+        self._done = _load_library(self.key, self.lib, self.function) if ok else self.function
+        _start_waiting()
+
+    def result(self) -> ca.Function | None:
+        """The compiled function once ready (``fn`` if compiling failed), else ``None``."""
+        if self._done is None and self._proc is not None:
+            code = self._proc.poll()
+            if code is not None:
+                self._finish(code == 0)
+        return self._done
+
+    def wait(self) -> ca.Function:
+        """Block until the compiled function is ready (tests, benchmarks)."""
+        if self._done is not None:
+            return self._done
+        if self._proc is None:
+            _start_waiting(force=self)
+        assert self._proc is not None
+        self._proc.wait()
+        result = self.result()
+        assert result is not None
+        return result
+
+    def cancel(self) -> None:
+        """Stop the compiler and remove its build folder (at interpreter exit)."""
+        if self in _WAITING:
+            _WAITING.remove(self)
+        if self._proc is not None and self._done is None:
+            self._proc.kill()
+            self._proc.wait()
+            if self in _RUNNING:
+                _RUNNING.remove(self)
+            if self._tmp is not None:
+                shutil.rmtree(self._tmp, ignore_errors=True)
+            self._done = self.function
+
+
+def _start_waiting(force: BackgroundLibrary | None = None) -> None:
+    while _WAITING and (len(_RUNNING) < MAX_BACKGROUND or force is not None):
+        nxt = force if force in _WAITING else _WAITING[0]
+        _WAITING.remove(nxt)
+        nxt._start()
+        if nxt is force:
+            force = None
+
+
+def _load_library(key: str, lib: Path, fn: ca.Function) -> ca.Function:
+    try:
+        ext = ca.external(fn.name(), str(lib))
+    except RuntimeError:
+        lib.unlink(missing_ok=True)
+        return fn
+    _LOADED[key] = ext
+    return ext
+
+
+def _library_key(fn: ca.Function, flags: tuple[str, ...]) -> str:
+    h = hashlib.sha256()
+    h.update(fn.serialize().encode())
+    h.update(ca.__version__.encode())
+    h.update(" ".join(flags).encode())
+    return f"{fn.name()}-{h.hexdigest()[:24]}"
+
+
+def background_library(fn: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> BackgroundLibrary:
+    """Start compiling ``fn`` to a shared library without waiting for the compiler.
+
+    A library already in the cache (or loaded in this process) is ready at once; otherwise
+    its C is generated now and compiled by a compiler process in the background, at most
+    :data:`MAX_BACKGROUND` at a time (the others wait their turn). Without a C compiler
+    the result is ``fn`` itself, at once.
+
+    Parameters
+    ----------
+    fn
+        A CasADi Function (SX graphs compile best).
+    flags
+        Compiler optimisation flags (part of the key).
+    """
+    key = _library_key(fn, flags)
+    folder = cache_dir()
+    lib = folder / f"{key}.so"
+    handle = BackgroundLibrary(fn, key, lib, flags)
+    if key in _LOADED:
+        handle._done = _LOADED[key]
+    elif not compiler_available():
+        handle._done = fn
+    elif lib.is_file():
+        handle._done = _load_library(key, lib, fn)
+    else:
+        folder.mkdir(parents=True, exist_ok=True)
+        _WAITING.append(handle)
+        _start_waiting()
+    return handle
+
+
+def finish_background() -> int:
+    """Wait for every queued and running background compile; returns how many there were.
+
+    Run at interpreter exit, so that what a run started is in the cache for the next run
+    (which then compiles nothing and writes nothing). A Ctrl-C meanwhile stops the
+    compilers and removes their build folders.
+    """
+    handles = [*_RUNNING, *_WAITING]
+    if handles:
+        note(f"finishing {len(handles)} background compile(s) for the cache (Ctrl-C skips)")
+    try:
+        for handle in handles:
+            handle.wait()
+    except KeyboardInterrupt:
+        for handle in [*_WAITING, *_RUNNING]:
+            handle.cancel()
+    return len(handles)
+
+
+atexit.register(finish_background)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ptctrl.cache import DEFAULT_JIT_FLAGS
 from ptctrl.errors import SimulationError
 
 __all__ = ["Event", "SolverOptions"]
@@ -40,7 +41,16 @@ class SolverOptions:
         ``"bdf"`` (stiff: BDF with Newton, the default) or ``"adams"`` (Adams–Moulton with
         functional iteration, no Jacobian: for pure ODEs that are only mildly stiff, e.g.
         the crank-angle engine, whose burning cylinder makes the Newton iteration of BDF
-        stall). IDAS (DAEs) always uses BDF.
+        stall). IDAS (DAEs) always uses BDF. ``"rosenbrock"``: a fixed-step, L-stable,
+        second-order Rosenbrock scheme (ROS2, one Jacobian and two linear solves per
+        substep, all in one compiled function) with substeps of at most
+        ``max_substep``; no error control, so ``rtol``/``atol`` do not apply. For the
+        mean-value plant, whose every sample restarts CVODES (~33 internal steps and 17
+        Jacobians per 0.05 s sample, most of them ramping up from a tiny first step);
+        modes with algebraic variables still use IDAS.
+    max_substep
+        Longest substep [s] of ``method="rosenbrock"``; a step of length ``h`` takes
+        ``ceil(h / max_substep)`` equal substeps.
     integrated_signals
         Signals (paths) integrated exactly alongside the energies, as quadratures of the
         integrator: e.g. ``("engine.fuel_rate",)`` for the fuel mass of a crank-angle
@@ -51,6 +61,22 @@ class SolverOptions:
         Compile each mode's integrator to machine code (about twice as fast per step;
         ~0.5 s to compile a mode the first time, then loaded from the disk cache of
         :mod:`ptctrl.cache`). Ignored when no C compiler is found.
+    jit_after_steps
+        With ``jit``: compile a mode only once it has taken this many integration steps
+        (0: on first entry). A drive cycle enters dozens of mode combinations, most of
+        them for a few shift transients (WLTC: 44 combinations, 24 of them for fewer than
+        100 steps of 0.05 s); run in the virtual machine (same numbers), they cost less
+        than their compile would.
+    jit_flags
+        Optimisation flags of the compiled code (measured on a ROS2 substep of the
+        mean-value plant: ``-O1`` compiles in two thirds of the time of ``-O2`` and runs
+        as fast; ``-O0`` in a fifth, 40 % slower).
+    jit_background
+        With ``jit``: the SX functions of a mode (the ROS2 substep, the guard observation)
+        are compiled by a compiler process in the background, one at a time, while the
+        simulation goes on with the virtual machine's (same numbers); each is swapped in
+        when ready and kept in the cache as a shared library. CVODES/IDAS integrators
+        still compile in the foreground.
     """
 
     rtol: float = 1e-8
@@ -62,13 +88,27 @@ class SolverOptions:
     max_num_steps: int = 100_000
     max_events_per_advance: int = 1000
     method: str = "bdf"
+    max_substep: float = 5e-3
     integrated_signals: tuple[str, ...] = ()
     jit: bool = False
+    jit_after_steps: int = 0
+    jit_flags: tuple[str, ...] = DEFAULT_JIT_FLAGS
+    jit_background: bool = False
 
     def __post_init__(self) -> None:
-        if self.method not in ("bdf", "adams"):
+        if self.method not in ("bdf", "adams", "rosenbrock"):
             raise SimulationError(
-                f"SolverOptions.method must be 'bdf' or 'adams', not {self.method!r}"
+                f"SolverOptions.method must be 'bdf', 'adams' or 'rosenbrock', not {self.method!r}"
+            )
+        if not (0.0 < self.max_substep < float("inf")):
+            raise SimulationError(
+                f"SolverOptions.max_substep must be a positive number of seconds, "
+                f"not {self.max_substep!r}"
+            )
+        if not (isinstance(self.jit_after_steps, int) and self.jit_after_steps >= 0):
+            raise SimulationError(
+                f"SolverOptions.jit_after_steps must be a whole number >= 0, "
+                f"not {self.jit_after_steps!r}"
             )
         if not self.boundary_lookahead >= 0.0:
             raise SimulationError(

@@ -12,7 +12,7 @@ checked at once (event iteration) until a consistent mode combination is found.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,7 +20,13 @@ import casadi as ca
 import numpy as np
 
 from ptctrl.buffered import BufferedFunction
-from ptctrl.cache import compiler_available, jit_function, jit_integrator
+from ptctrl.cache import (
+    BackgroundLibrary,
+    background_library,
+    compiler_available,
+    jit_function,
+    jit_integrator,
+)
 from ptctrl.errors import SimulationError
 from ptctrl.plant.dae import ModeDae
 from ptctrl.plant.plant import Plant
@@ -47,11 +53,91 @@ class _ModeTools:
     #: the integrator ``(x0, z0, p) -> (xf, zf, qf)``
     step: BufferedFunction | None
     z_solver: ca.Function | None = None
-    cache: dict[str | tuple[str, tuple[str, ...]], Any] = field(default_factory=dict)
+    #: ``method="rosenbrock"``: one substep ``(x, [u; p; tau]) -> (x_next, dq)``
+    substep: ca.Function | None = None
+    cache: dict[Any, Any] = field(default_factory=dict)
+    #: integration steps taken in this mode (counts towards its compile)
+    steps: int = 0
+    #: swaps the functions for compiled ones; ``None`` once done (or when not compiling)
+    compile: Callable[[], None] | None = None
+    #: ``jit_background``: compiles still running, by the function they replace
+    background: dict[str, BackgroundLibrary] = field(default_factory=dict)
+
+    def poll_background(self) -> None:
+        """Swap in the functions whose background compile has finished."""
+        for what, handle in list(self.background.items()):
+            fn = handle.result()
+            if fn is None:
+                continue
+            del self.background[what]
+            if what == "substep":
+                self.substep = fn
+                self.cache = {k: v for k, v in self.cache.items() if not _is_chain(k)}
+            else:
+                self.observe = BufferedFunction(fn)
+
+    def compile_now(self) -> None:
+        """Compile the mode's functions now if that is still pending."""
+        if self.compile is not None:
+            pending, self.compile = self.compile, None
+            pending()
 
     def observed(self, x: np.ndarray, z: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Guards then guard rates at ``(x, z, u, p)``."""
         return self.observe(x, z, u, p)[0]
+
+
+#: ROS2 (Verwer, Spee, Blom & Hundsdorfer 1999): L-stable, second order, two stages
+#: sharing one Jacobian and one factorisation.
+ROS2_GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
+
+
+def _ros2_substep(dae: ModeDae, quad: ca.SX) -> ca.Function:
+    """One ROS2 substep of the mode's ODE and its quadratures, ``(x, [u; p; tau]) ->
+    (x_next, dq)``.
+
+    The quadratures (energy flows, integrated signals) ride along as states that feed
+    nothing back, so their Jacobian block only couples to ``x``: the linear solves stay of
+    the size of ``x`` and ``dq`` is the scheme's own (second-order) integral.
+    """
+    x, tau = dae.x, ca.SX.sym("tau")
+    f, g = dae.ode_expr, quad
+    jx = ca.jacobian(f, x)
+    gx = ca.jacobian(g, x) if g.numel() else ca.SX(0, x.numel())
+    c = ROS2_GAMMA * tau
+    # the inverse once (13 states: cheap), used for both stages
+    m_inv = ca.solve(ca.SX.eye(x.numel()) - c * jx, ca.SX.eye(x.numel()))
+    kx1 = ca.mtimes(m_inv, f)
+    kq1 = g + c * ca.mtimes(gx, kx1)
+    f2, g2 = ca.substitute([f, g], [x], [x + tau * kx1])
+    kx2 = ca.mtimes(m_inv, f2 - 2.0 * kx1)
+    kq2 = g2 - 2.0 * kq1 + c * ca.mtimes(gx, kx2)
+    x_next = x + tau * (1.5 * kx1 + 0.5 * kx2)
+    dq = tau * (1.5 * kq1 + 0.5 * kq2)
+    return ca.Function(
+        "ros2", [x, ca.vertcat(dae.u, dae.p, tau)], [x_next, dq], ["x", "p"], ["xf", "qf"]
+    )
+
+
+def _integrator_buffer(integrator: ca.Function) -> BufferedFunction:
+    return BufferedFunction(integrator, inputs=("x0", "z0", "p"), outputs=("xf", "zf", "qf"))
+
+
+def _is_chain(key: object) -> bool:
+    return isinstance(key, tuple) and len(key) == 2 and key[0] == "ros2"
+
+
+def _chain(substep: ca.Function, n: int) -> ca.Function:
+    """``n`` calls of ``substep`` in one function (its quadratures summed): one call from
+    Python per step, the loop in CasADi's MX virtual machine at ~1 µs per call."""
+    x = ca.MX.sym("x", substep.size1_in(0))
+    p = ca.MX.sym("p", substep.size1_in(1))
+    q = ca.MX.zeros(substep.size1_out(1))
+    xk = x
+    for _ in range(n):
+        xk, dq = substep(xk, p)
+        q = q + dq
+    return ca.Function(f"ros2_x{n}", [x, p], [xk, q], ["x", "p"], ["xf", "qf"])
 
 
 class Simulator:
@@ -130,12 +216,13 @@ class Simulator:
         solver = "cvodes" if dae.is_ode else "idas"
         if self.options.method == "adams" and solver == "cvodes":
             opts |= {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
+        substep = None
         if dae.x.numel() == 0:
             # nothing to integrate (all motion grounded, no other states)
             integrator = None
-        elif self.options.jit and compiler_available():
-            integrator, seconds = jit_integrator("sim", solver, scaled, opts)
-            self.compile_time_s += seconds
+        elif self.options.method == "rosenbrock" and dae.is_ode:
+            integrator = None
+            substep = _ros2_substep(dae, ca.vertcat(ca.reshape(flows, 2 * n_comp, 1), integrated))
         else:
             integrator = ca.integrator(f"sim_{len(self._tools)}", solver, scaled, 0.0, 1.0, opts)
         args = [dae.x, dae.z, dae.u, dae.p]
@@ -153,25 +240,55 @@ class Simulator:
             z_solver = ca.rootfinder("z_solve", "newton", res, {"error_on_fail": False})
         # one call gives what the stepping loop reads after every step: guards and rates
         observe = ca.Function("observe", args, [ca.vertcat(g, rate)], names, ["o"])
-        resets = dae.resets
-        if self.options.jit and compiler_available():
-            # evaluated at every step and event; in the virtual machine the guard rates (the
-            # whole right-hand side) cost about as much as a short integrator call
-            observe, seconds = jit_function(observe)
-            self.compile_time_s += seconds
-            if dae.reset_info:
-                resets, seconds = jit_function(resets)
-                self.compile_time_s += seconds
-        return _ModeTools(
+        tools = _ModeTools(
             dae=dae,
             observe=BufferedFunction(observe),
-            resets=resets,
+            resets=dae.resets,
             n_guards=g.numel(),
-            step=None
-            if integrator is None
-            else BufferedFunction(integrator, inputs=("x0", "z0", "p"), outputs=("xf", "zf", "qf")),
+            step=None if integrator is None else _integrator_buffer(integrator),
             z_solver=z_solver,
+            substep=substep,
         )
+        if self.options.jit and compiler_available():
+            # the virtual machine's functions serve until the mode has earned its compile
+            # (SolverOptions.jit_after_steps); they give the same numbers, bit for bit
+            tools.compile = lambda: self._compile(tools, solver, scaled, opts)
+            if self.options.jit_after_steps == 0:
+                tools.compile_now()
+        return tools
+
+    def _compile(
+        self, tools: _ModeTools, solver: str, scaled: dict[str, ca.SX], opts: dict[str, Any]
+    ) -> None:
+        """Swap the mode's functions for compiled ones (from the disk cache when there)."""
+        flags = self.options.jit_flags
+        seconds = 0.0
+        if self.options.jit_background:
+            # the SX functions go to a compiler process; the virtual machine's serve (same
+            # numbers) until each is ready
+            if tools.substep is not None:
+                tools.background["substep"] = background_library(tools.substep, flags)
+            tools.background["observe"] = background_library(tools.observe.function, flags)
+            tools.poll_background()
+            if tools.step is None:
+                return
+        if tools.step is not None:
+            integrator, dt = jit_integrator("sim", solver, scaled, opts, flags)
+            tools.step, seconds = _integrator_buffer(integrator), seconds + dt
+        if tools.substep is not None:
+            tools.substep, dt = jit_function(tools.substep, flags)
+            seconds += dt
+            tools.cache = {k: v for k, v in tools.cache.items() if not _is_chain(k)}
+        # evaluated at every step and event; in the virtual machine the guard rates (the
+        # whole right-hand side) cost about as much as a short integrator call
+        observe, dt = jit_function(tools.observe.function, flags)
+        tools.observe, seconds = BufferedFunction(observe), seconds + dt
+        if tools.dae.reset_info and self.options.jit_after_steps == 0:
+            # evaluated only at a switch into the mode: worth its compile only when every
+            # mode is compiled anyway
+            tools.resets, dt = jit_function(tools.resets, flags)
+            seconds += dt
+        self.compile_time_s += seconds
 
     def _integrated_expr(self, dae: ModeDae) -> ca.SX:
         names = self.options.integrated_signals
@@ -355,6 +472,14 @@ class Simulator:
     def _integrate_with_energy(
         self, tools: _ModeTools, h: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if tools.background:
+            tools.poll_background()
+        if h > 0.0:
+            tools.steps += 1
+            if tools.compile is not None and tools.steps >= self.options.jit_after_steps:
+                tools.compile_now()
+        if tools.substep is not None and h > 0.0:
+            return self._rosenbrock(tools, h)
         if tools.step is None or h <= 0.0:
             h = max(h, 0.0)
             flows = self.energy_by_component()[2:4, :].ravel(order="F") * h
@@ -375,6 +500,22 @@ class Simulator:
                 f"state at start {self.state_dict()}"
             )
         return x1, z1, q
+
+    def _rosenbrock(self, tools: _ModeTools, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``h`` in ``ceil(h / max_substep)`` equal ROS2 substeps (``method="rosenbrock"``)."""
+        n = max(1, math.ceil(h / self.options.max_substep - 1e-9))
+        chain = tools.cache.get(("ros2", n))
+        if chain is None:
+            chain = BufferedFunction(_chain(tools.substep, n))
+            tools.cache[("ros2", n)] = chain
+        x, q = chain(self.x, np.concatenate([self.u, self.p, [h / n]]))
+        if not np.all(np.isfinite(x)):
+            raise SimulationError(
+                f"state became non-finite after t = {self.t:.9g} s in mode {self.modes} "
+                f"(method 'rosenbrock', substep {h / n:.3g} s: try a smaller max_substep); "
+                f"state at start {self.state_dict()}"
+            )
+        return x, self.z.copy(), q
 
     def advance(self, t_end: float) -> None:
         """Integrate to ``t_end`` with the current inputs, handling every event on the way.
@@ -495,9 +636,12 @@ class Simulator:
         if fn is None:
             dae = tools.dae
             idx = [dae.signal_names.index(n) for n in names]
-            fn = ca.Function("measure", [dae.x, dae.z, dae.u, dae.p], [dae.signal_expr[idx]])
+            # called once per controller sample: through the buffer, not a DM conversion
+            fn = BufferedFunction(
+                ca.Function("measure", [dae.x, dae.z, dae.u, dae.p], [dae.signal_expr[idx]])
+            )
             tools.cache[key] = fn
-        return fn(self.x, self.z, self.u, self.p).full().ravel()
+        return fn(self.x, self.z, self.u, self.p)[0]
 
     def energy(self) -> np.ndarray:
         """[kinetic J, potential J, dissipated W, supplied W] at the current time."""

@@ -1,0 +1,132 @@
+"""Mean-value powertrain over WLTC: warm real-time factor, accuracy, cold start (issue 16).
+
+Three integrations of the same closed loop (baseline driver, 0.05 s samples) in one run:
+
+* ``tight``: CVODES at rtol 1e-10 (the reference for the accuracy figures);
+* ``bdf``: today's CVODES settings of :func:`~ptctrl.powertrain.solver_defaults`, JIT;
+* ``ros2``: ``method="rosenbrock"`` (fixed-step ROS2, substeps <= 10 ms), each mode
+  compiled (-O1, by a background compiler) once it has taken 50 steps.
+
+Warm figures are the second run in the process (everything compiled and loaded), wall
+and CPU. The cold start runs in a fresh process with an empty ``PTCTRL_CACHE_DIR`` (the
+process's wall time from interpreter start, peak RSS of the child; gcc's own time is in
+the wall figure only). ``--quick``: the first 300 s of the cycle.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from run import Figure
+
+from ptctrl.cache import finish_background
+from ptctrl.cycles import load_cycle
+from ptctrl.powertrain import build_powertrain, run_cycle, solver_defaults
+from ptctrl.progress import set_quiet
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: today's settings with the CLI's JIT
+BDF = replace(solver_defaults("mvem"), jit=True)
+#: the fast path: ROS2, each mode compiled in the background once it has taken 50 steps
+ROS2 = replace(
+    solver_defaults("mvem"),
+    method="rosenbrock",
+    max_substep=1e-2,
+    jit=True,
+    jit_after_steps=50,
+    jit_flags=("-O1",),
+    jit_background=True,
+)
+TIGHT = replace(solver_defaults("mvem"), rtol=1e-10, atol=1e-12)
+
+#: the child process of the cold start: one run, its KPIs as JSON on stdout
+_COLD = """
+import json, resource, sys, time
+from dataclasses import replace
+from ptctrl.cache import finish_background
+from ptctrl.cycles import load_cycle
+from ptctrl.powertrain import run_cycle, solver_defaults
+from ptctrl.progress import set_quiet
+set_quiet(True)
+duration, method = float(sys.argv[1]), sys.argv[2]
+cycle = load_cycle("wltc").segment(0.0, duration)
+options = replace(solver_defaults("mvem"), jit=True)
+if method == "rosenbrock":
+    options = replace(options, method="rosenbrock", max_substep=1e-2, jit_after_steps=50,
+                      jit_flags=("-O1",), jit_background=True)
+k = run_cycle(cycle, options=options).kpis
+rss = max(resource.getrusage(w).ru_maxrss for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+print(json.dumps({"fuel_g": k.fuel_g, "cpu_s": time.process_time(), "rss_mb": rss / 1024}))
+"""
+
+
+def _cold(duration: float, method: str) -> tuple[float, float, float, dict]:
+    """Wall [s], child CPU [s], peak RSS [MB] (the largest of the process and of its
+    compilers) and KPIs of a fresh process with an empty cache."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "PTCTRL_CACHE_DIR": cache, "PYTHONPATH": str(ROOT)}
+        t0 = time.perf_counter()
+        out = subprocess.run(
+            [sys.executable, "-c", _COLD, str(duration), method],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        wall = time.perf_counter() - t0
+        entries = len(list(Path(cache).glob("*.casadi")))
+    info = json.loads(out.stdout.strip().splitlines()[-1])
+    info["entries"] = entries
+    return wall, info["cpu_s"], info["rss_mb"], info
+
+
+def run(quick: bool):
+    set_quiet(True)
+    cycle = load_cycle("wltc")
+    if quick:
+        cycle = cycle.segment(0.0, 300.0)
+    plant = build_powertrain()
+    kpis = {}
+    for name, options in (("tight", TIGHT), ("bdf", BDF), ("ros2", ROS2)):
+        if name != "tight":
+            run_cycle(cycle, plant=plant, options=options)  # compile / load
+            finish_background()
+        w0, c0 = time.perf_counter(), time.process_time()
+        k = run_cycle(cycle, plant=plant, options=options).kpis
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        kpis[name] = k
+        yield Figure(f"{name}_real_time_factor_wall", cycle.duration / wall, "x")
+        yield Figure(f"{name}_real_time_factor_cpu", cycle.duration / cpu, "x")
+        yield Figure(f"{name}_fuel", k.fuel_g, "g")
+        yield Figure(f"{name}_speed_rms_error", k.speed_rms_error_kmh, "km/h")
+        yield Figure(f"{name}_energy_balance_residual", abs(k.energy_balance_residual), "relative")
+        yield Figure(f"{name}_shifts", k.shifts, "shifts")
+    ref = kpis["tight"]
+    for name in ("bdf", "ros2"):
+        k = kpis[name]
+        yield Figure(f"{name}_fuel_vs_tight", 100 * (k.fuel_g / ref.fuel_g - 1), "%")
+        yield Figure(
+            f"{name}_speed_rms_vs_tight",
+            100 * (k.speed_rms_error_kmh / ref.speed_rms_error_kmh - 1),
+            "%",
+        )
+    for method in ("bdf", "rosenbrock"):
+        wall, cpu, rss, info = _cold(cycle.duration, method)
+        yield Figure(f"cold_{method}_wall", wall, "s")
+        yield Figure(f"cold_{method}_cpu_python", cpu, "s")
+        yield Figure(f"cold_{method}_peak_rss", rss, "MB")
+        yield Figure(f"cold_{method}_compiled_functions", info["entries"], "functions")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    for fig in run("--quick" in sys.argv):
+        print(fig.line(), flush=True)
