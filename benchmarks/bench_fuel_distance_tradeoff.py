@@ -15,7 +15,7 @@ equal tracking when the distance is within 0.2 % and the RMS within production's
 
 Measured 2026-12-20 (fuel vs production / distance vs production): weight 16 without the
 feedback −2.12 % / −0.44 % (not equal tracking), with it −1.52 % / +0.11 %; weight 24 with it
-−1.45 % / +0.10 %; the default (weight 8, no feedback) −1.49 % / +0.06 %. At equal distance
+−1.45 % / +0.10 %; the default (weight 8, no feedback) −1.49 % / +0.09 %. At equal distance
 the saving stays at about 1.5 % whatever the weight.
 
 ~15 min of CPU (``--quick``: UDDS 0–300 s). Run

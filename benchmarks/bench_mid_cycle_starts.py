@@ -8,7 +8,7 @@ window of an uninterrupted run from the cycle's beginning is printed beside it: 
 miss alike, the miss is the driver's tracking there (e.g. its lag into a stop), not the
 start.
 
-Measured 2026-12-20: 47 starts, one above 1 km/h: UDDS 550 s (10.6 km/h braking at
+Measured 2026-12-20: 58 starts, one above 1 km/h: UDDS 550 s (10.6 km/h braking at
 −1.48 m/s², 2 s before a stop) 1.27 km/h, where the uninterrupted run misses by 1.37 km/h.
 
 ~3 min of CPU (``--quick``: UDDS only). Run ``python benchmarks/run.py mid_cycle_starts``.
