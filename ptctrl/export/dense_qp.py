@@ -31,15 +31,16 @@ __all__ = ["INF", "MAX_ITER", "TOL", "TOL_MU", "DenseQpResult", "solve_dense_qp"
 INF = 1e20
 #: Iteration cap (the C returns nonzero when it is reached unconverged).
 MAX_ITER = 50
-#: Convergence: max |dual residual| at most :data:`TOL` ``· (1 + max |g|)``, max |primal
-#: residual| at most :data:`TOL` ``· (1 + max |finite bound|)``, and the mean
-#: complementarity ``sᵀz / n_c`` at most :data:`TOL_MU` (the MPC's QP is scaled to a
-#: unit largest curvature and unit-norm rows). The complementarity is the tighter one:
-#: weakly active rows carry multipliers of 1e-6 and less, so a constraint's distance
-#: ``s ≈ μ / z`` is what limits the primal accuracy.
+#: Convergence, relative to the gradient's scale ``G = max(max |g|, TOL)``: max |dual
+#: residual| at most ``TOL · G``, max |primal residual| at most
+#: ``TOL · (1 + max |finite bound|)``, mean complementarity ``sᵀz / n_c`` at most
+#: ``TOL_MU · G``. Relative to ``G`` because the MPC's QP can be ill-conditioned (smallest
+#: curvature 1e-10 of the largest) with a small gradient, where absolute tolerances left
+#: the step 2.6e-3 off rti-hpipm's; the complementarity is the tight one (weakly active
+#: rows carry tiny multipliers, and a row's distance ``s ≈ μ / z`` limits the accuracy).
 TOL = 1e-12
-#: Convergence: mean complementarity (see :data:`TOL`).
-TOL_MU = 1e-14
+#: Convergence: mean complementarity, relative to ``G`` (see :data:`TOL`).
+TOL_MU = 1e-13
 #: Fraction to the boundary of the step length.
 TAU = 0.995
 
@@ -132,8 +133,11 @@ def solve_dense_qp(
     nc = int(has_lo.sum() + has_hi.sum())
     lo_f = np.where(has_lo, lo, 0.0)
     hi_f = np.where(has_hi, hi, 0.0)
-    # residual tolerances relative to the data (rounding in H x + g is about eps |g|)
-    tol_d = tol * (1.0 + float(np.max(np.abs(g), initial=0.0)))
+    # tolerances relative to the data, the dual and complementarity ones to |g| alone
+    # (see TOL)
+    g_scale = max(float(np.max(np.abs(g), initial=0.0)), tol)
+    tol_d = tol * g_scale
+    tol_c = tol_mu * g_scale
     tol_p = tol * (1.0 + float(max(np.max(np.abs(lo_f)), np.max(np.abs(hi_f)))))
 
     def C(x: np.ndarray) -> np.ndarray:
@@ -160,7 +164,7 @@ def solve_dense_qp(
         err_p = max(
             float(np.max(np.abs(rp_l), initial=0.0)), float(np.max(np.abs(rp_u), initial=0.0))
         )
-        if err_d <= tol_d and err_p <= tol_p and mu <= tol_mu:
+        if err_d <= tol_d and err_p <= tol_p and mu <= tol_c:
             converged = True
             break
         if it == max_iter:

@@ -9,9 +9,10 @@
  * matrix K = H + A' diag(W_a) A + diag(W_x) (W = z/s of both sides) is factorised once
  * by Cholesky and solved twice. One step length for primal and dual, fraction to the
  * boundary PTCTRL_QP_TAU, cold start (x = 0, s = max(residual, 1), z = 1), at most
- * PTCTRL_QP_MAX_ITER iterations, converged when the largest dual residual is
- * <= PTCTRL_QP_TOL (1 + max|g|), the largest primal one <= PTCTRL_QP_TOL (1 + max|finite
- * bound|) and the mean complementarity <= PTCTRL_QP_TOL_MU.
+ * PTCTRL_QP_MAX_ITER iterations, converged when, with G = max(max|g|, PTCTRL_QP_TOL),
+ * the largest dual residual is <= PTCTRL_QP_TOL G, the largest primal one
+ * <= PTCTRL_QP_TOL (1 + max|finite bound|) and the mean complementarity
+ * <= PTCTRL_QP_TOL_MU G.
  *
  * The algorithm is that of ptctrl/export/dense_qp.py (the Python reference the exported
  * step is tested against). What the C adds is only economy: the products with A and the
@@ -178,8 +179,12 @@ int ptctrl_qp_solve(int n, int m, const double* H, const double* g, const double
     if (hi[i] < PTCTRL_QP_INF) bmax = fmax(bmax, fabs(hi[i]));
   }
   for (int j = 0; j < n; ++j) gmax = fmax(gmax, fabs(g[j]));
-  /* residual tolerances relative to the data (rounding in H x + g is about eps |g|) */
-  const double tol_d = PTCTRL_QP_TOL * (1.0 + gmax), tol_p = PTCTRL_QP_TOL * (1.0 + bmax);
+  /* tolerances relative to the data, the dual and complementarity ones to |g| alone:
+   * the MPC's QP can be ill-conditioned (smallest curvature 1e-10 of the largest) with
+   * a small gradient, where absolute ones leave the solution far off */
+  const double g_scale = fmax(gmax, PTCTRL_QP_TOL);
+  const double tol_d = PTCTRL_QP_TOL * g_scale, tol_c = PTCTRL_QP_TOL_MU * g_scale;
+  const double tol_p = PTCTRL_QP_TOL * (1.0 + bmax);
   for (int j = 0; j < n; ++j) x[j] = 0.0;
   mul_C(n, m, Ar, rnz, rcol, x, v);
   for (int i = 0; i < M; ++i) {
@@ -212,7 +217,7 @@ int ptctrl_qp_solve(int n, int m, const double* H, const double* g, const double
     }
     mu = nc ? mu / nc : 0.0;
     for (int j = 0; j < n; ++j) err_d = fmax(err_d, fabs(rd[j]));
-    if (err_d <= tol_d && err_p <= tol_p && mu <= PTCTRL_QP_TOL_MU) {
+    if (err_d <= tol_d && err_p <= tol_p && mu <= tol_c) {
       converged = 1;
       break;
     }
