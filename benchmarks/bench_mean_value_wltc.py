@@ -63,14 +63,15 @@ if method == "rosenbrock":
     options = replace(options, method="rosenbrock", max_substep=1e-2, jit_after_steps=50,
                       jit_flags=("-O1",), jit_background=True)
 k = run_cycle(cycle, options=options).kpis
-rss = max(resource.getrusage(w).ru_maxrss for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
-print(json.dumps({"fuel_g": k.fuel_g, "cpu_s": time.process_time(), "rss_mb": rss / 1024}))
+who = (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+rss = [resource.getrusage(w).ru_maxrss / 1024 for w in who]
+print(json.dumps({"fuel_g": k.fuel_g, "cpu_s": time.process_time(), "rss_mb": rss}))
 """
 
 
-def _cold(duration: float, method: str) -> tuple[float, float, float, dict]:
-    """Wall [s], child CPU [s], peak RSS [MB] (the largest of the process and of its
-    compilers) and KPIs of a fresh process with an empty cache."""
+def _cold(duration: float, method: str) -> tuple[float, float, list[float], dict]:
+    """Wall [s], child CPU [s], peak RSS [MB] (of the process, of its largest compiler)
+    and KPIs of a fresh process with an empty cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "PTCTRL_CACHE_DIR": cache, "PYTHONPATH": str(ROOT)}
         t0 = time.perf_counter()
@@ -82,7 +83,8 @@ def _cold(duration: float, method: str) -> tuple[float, float, float, dict]:
             check=True,
         )
         wall = time.perf_counter() - t0
-        entries = len(list(Path(cache).glob("*.casadi")))
+        # after the child's exit: its background compiles have finished (at exit)
+        entries = sum(1 for p in Path(cache).iterdir() if p.suffix in (".casadi", ".so"))
     info = json.loads(out.stdout.strip().splitlines()[-1])
     info["entries"] = entries
     return wall, info["cpu_s"], info["rss_mb"], info
@@ -122,7 +124,8 @@ def run(quick: bool):
         wall, cpu, rss, info = _cold(cycle.duration, method)
         yield Figure(f"cold_{method}_wall", wall, "s")
         yield Figure(f"cold_{method}_cpu_python", cpu, "s")
-        yield Figure(f"cold_{method}_peak_rss", rss, "MB")
+        yield Figure(f"cold_{method}_peak_rss_python", rss[0], "MB")
+        yield Figure(f"cold_{method}_peak_rss_compiler", rss[1], "MB")
         yield Figure(f"cold_{method}_compiled_functions", info["entries"], "functions")
 
 
