@@ -551,6 +551,9 @@ class BackgroundLibrary:
         self._proc: subprocess.Popen[bytes] | None = None
         self._tmp: Path | None = None
         self._done: ca.Function | None = None
+        #: the process that started the compiler (a forked worker inherits the handle
+        #: but not the compiler: it keeps the virtual machine's function)
+        self._owner = os.getpid()
 
     def _start(self) -> None:
         folder = self.lib.parent
@@ -593,6 +596,8 @@ class BackgroundLibrary:
 
     def result(self) -> ca.Function | None:
         """The compiled function once ready (``fn`` if compiling failed), else ``None``."""
+        if self._done is None and self._owner != os.getpid():
+            self._done = self.function
         if self._done is None and self._proc is not None:
             code = self._proc.poll()
             if code is not None:
@@ -601,6 +606,8 @@ class BackgroundLibrary:
 
     def wait(self) -> ca.Function:
         """Block until the compiled function is ready (tests, benchmarks)."""
+        if self._done is None and self._owner != os.getpid():
+            self._done = self.function
         if self._done is not None:
             return self._done
         if self._proc is None:
@@ -615,7 +622,7 @@ class BackgroundLibrary:
         """Stop the compiler and remove its build folder (at interpreter exit)."""
         if self in _WAITING:
             _WAITING.remove(self)
-        if self._proc is not None and self._done is None:
+        if self._proc is not None and self._done is None and self._owner == os.getpid():
             self._proc.kill()
             self._proc.wait()
             if self in _RUNNING:
@@ -691,7 +698,7 @@ def finish_background() -> int:
     (which then compiles nothing and writes nothing). A Ctrl-C meanwhile stops the
     compilers and removes their build folders.
     """
-    handles = [*_RUNNING, *_WAITING]
+    handles = [h for h in (*_RUNNING, *_WAITING) if h._owner == os.getpid()]
     if handles:
         note(f"finishing {len(handles)} background compile(s) for the cache (Ctrl-C skips)")
     try:
