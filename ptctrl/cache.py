@@ -659,7 +659,11 @@ def _library_key(fn: ca.Function, flags: tuple[str, ...]) -> str:
     return f"{fn.name()}-{h.hexdigest()[:24]}"
 
 
-def background_library(fn: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> BackgroundLibrary:
+def background_library(
+    fn: ca.Function,
+    flags: tuple[str, ...] = ("-O1",),
+    prepare: Callable[[ca.Function], ca.Function] | None = None,
+) -> BackgroundLibrary:
     """Start compiling ``fn`` to a shared library without waiting for the compiler.
 
     A library already in the cache (or loaded in this process) is ready at once; otherwise
@@ -673,8 +677,12 @@ def background_library(fn: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> Ba
         A CasADi Function (SX graphs compile best).
     flags
         Compiler optimisation flags (part of the key).
+    prepare
+        A transformation applied only when the library is built, e.g. merging common
+        subexpressions (it must not change the values); its name is part of the key, so a
+        cache hit never pays for it.
     """
-    key = _library_key(fn, flags)
+    key = _library_key(fn, (*flags, prepare.__name__) if prepare is not None else flags)
     folder = cache_dir()
     lib = folder / f"{key}.so"
     handle = BackgroundLibrary(fn, key, lib, flags)
@@ -686,6 +694,8 @@ def background_library(fn: ca.Function, flags: tuple[str, ...] = ("-O1",)) -> Ba
         handle._done = _load_library(key, lib, fn)
     else:
         folder.mkdir(parents=True, exist_ok=True)
+        if prepare is not None:
+            handle.function = prepare(fn)
         _WAITING.append(handle)
         _start_waiting()
     return handle

@@ -111,12 +111,23 @@ def _ros2_substep(dae: ModeDae, quad: ca.SX) -> ca.Function:
     f2, g2 = ca.substitute([f, g], [x], [x + tau * kx1])
     kx2 = ca.solve(m, f2 - 2.0 * kx1)
     kq2 = g2 - 2.0 * kq1 + c * ca.mtimes(gx, kx2)
-    # the two solves share their factorisation once common subexpressions are merged
-    # (a fifth fewer operations than through the inverse)
-    x_next, dq = ca.cse([x + tau * (1.5 * kx1 + 0.5 * kx2), tau * (1.5 * kq1 + 0.5 * kq2)])
+    x_next = x + tau * (1.5 * kx1 + 0.5 * kx2)
+    dq = tau * (1.5 * kq1 + 0.5 * kq2)
     return ca.Function(
         "ros2", [x, ca.vertcat(dae.u, dae.p, tau)], [x_next, dq], ["x", "p"], ["xf", "qf"]
     )
+
+
+def merge_common(fn: ca.Function) -> ca.Function:
+    """``fn`` with its common subexpressions merged (the same values, bit for bit).
+
+    The two ROS2 solves then share one factorisation: 5151 instead of 7614 operations per
+    substep of the mean-value plant. Merging costs ~70 ms per mode, so it is done only for
+    a function about to be compiled (a cache hit loads without it).
+    """
+    ins = [fn.sx_in(i) for i in range(fn.n_in())]
+    outs = ca.cse(fn.call(ins))
+    return ca.Function(fn.name(), ins, outs, fn.name_in(), fn.name_out())
 
 
 def _integrator_buffer(integrator: ca.Function) -> BufferedFunction:
@@ -267,7 +278,9 @@ class Simulator:
             # the SX functions go to a compiler process; the virtual machine's serve (same
             # numbers) until each is ready
             if tools.substep is not None:
-                tools.background["substep"] = background_library(tools.substep, flags)
+                tools.background["substep"] = background_library(
+                    tools.substep, flags, prepare=merge_common
+                )
             tools.background["observe"] = background_library(tools.observe.function, flags)
             tools.poll_background()
             if tools.step is None:
