@@ -7,9 +7,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from ptctrl.controllers.drivability import DrivabilityConstraints, split_calibration
 from ptctrl.cycles import DriveCycle
-from ptctrl.errors import SimulationError
+from ptctrl.errors import PtctrlError, SimulationError
 from ptctrl.evaluation.kpi import MpcKpis, closed_loop_kpis
 from ptctrl.evaluation.registry import ControllerContext, make_controller, plant_spec
 from ptctrl.plant import Plant
@@ -83,6 +85,57 @@ class ClosedLoopRun:
             f"{k.controller} on {k.cycle}: {k.fuel_g:.1f} g fuel, speed RMS error "
             f"{k.speed_rms_error_kmh:.2f} km/h, jerk RMS {k.jerk_rms_m_s3:.2f} m/s³"
         )
+        fig.tight_layout()
+        return fig
+
+    def plot_estimates(self, mass_factor: float | None = None) -> Figure:
+        """Estimate vs truth of a run on sensors, with ±2σ error bands: road grade [%]
+        (truth: the plant's ``vehicle.grade``), mass over the controller's [1] (truth:
+        ``mass_factor`` if given) and the vehicle speed's estimation error [km/h].
+
+        Raises
+        ------
+        PtctrlError
+            The run was not on sensors (no estimates logged).
+        """
+        import matplotlib.pyplot as plt
+
+        est = [a.info.get("estimate") for a in self.run.actions]
+        if not est or any(e is None for e in est):
+            raise PtctrlError(
+                f"run on {self.feedback}: no estimates to plot (run with sensors=...)"
+            )
+        t = self.run.t
+        res = self.run.result
+
+        def col(key: str) -> np.ndarray:
+            return np.array([float(e[key]) for e in est])  # type: ignore[index]
+
+        g, sg = col("grade"), col("grade_std")
+        m, sm = col("mass_factor"), col("mass_factor_std")
+        v, sv = col("vehicle.v"), col("vehicle.v_std")
+        fig, ax = plt.subplots(3, 1, sharex=True, figsize=(9, 8))
+        pct = 100 * np.tan(g)
+        ax[0].fill_between(t, 100 * np.tan(g - 2 * sg), 100 * np.tan(g + 2 * sg), alpha=0.3,
+                           label="±2σ")  # fmt: skip
+        ax[0].plot(t, pct, lw=1.2, label="estimate")
+        ax[0].plot(t, 100 * np.tan(res["vehicle.grade"]), "k--", lw=1, label="truth")
+        ax[0].set_ylabel("grade [%]")
+        ax[1].fill_between(t, m - 2 * sm, m + 2 * sm, alpha=0.3, label="±2σ")
+        ax[1].plot(t, m, lw=1.2, label="estimate")
+        if mass_factor is not None:
+            ax[1].axhline(mass_factor, color="k", ls="--", lw=1, label="truth")
+        ax[1].set_ylabel("mass / model's [1]")
+        err = [m_s_to_kmh(x) for x in v - res["vehicle.v"]]
+        band = [m_s_to_kmh(2 * x) for x in sv]
+        ax[2].fill_between(t, [-b for b in band], band, alpha=0.3, label="±2σ")
+        ax[2].plot(t, err, lw=1, label="estimate − truth")
+        ax[2].set_ylabel("speed error [km/h]")
+        ax[2].set_xlabel("time [s]")
+        for a in ax:
+            a.grid(True, alpha=0.3)
+            a.legend(loc="upper right")
+        fig.suptitle(f"{self.kpis.controller} on {self.kpis.cycle}: estimates on sensors")
         fig.tight_layout()
         return fig
 
