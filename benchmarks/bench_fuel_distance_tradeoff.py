@@ -13,10 +13,11 @@ the full UDDS with the mean-value plant, the figures are the fuel against produc
 equal tracking when the distance is within 0.2 % and the RMS within production's + 0.1 km/h
 (:func:`bench_fair_savings.equal_tracking`).
 
-Measured 2026-12-20 (fuel vs production / distance vs production): weight 16 without the
-feedback −2.12 % / −0.44 % (not equal tracking), with it −1.52 % / +0.11 %; weight 24 with it
-−1.45 % / +0.10 %; the default (weight 8, no feedback) −1.49 % / +0.09 %. At equal distance
-the saving stays at about 1.5 % whatever the weight.
+Measured 2026-12-20 in one run (fuel vs production / distance vs production): the default
+(weight 8, no feedback) −1.49 % / +0.09 %, with the feedback −1.40 % / +0.11 %; weight 16
+without it −2.12 % / −0.44 % (not equal tracking), with it −1.52 % / +0.11 %; weight 24
+without it −2.83 % / −1.20 % (not equal tracking), with it −1.45 % / +0.10 %. At equal
+distance the saving stays at about 1.5 % whatever the weight.
 
 ~15 min of CPU (``--quick``: UDDS 0–300 s). Run
 ``python benchmarks/run.py fuel_distance_tradeoff [--quick]`` or this file.
