@@ -1,15 +1,25 @@
-"""The exported throttle-MPC step in C against the same step in Python (CasADi's VM) and
-against the closed loop's default ``rti-hpipm``, on states recorded from a closed loop.
+"""The exported throttle-MPC step in C against the same step in Python and against the
+closed loop's default ``rti-hpipm``, on states recorded from a closed loop.
 
 Records (variant, X0, P, warm start) of every solve of a throttle-MPC closed loop on UDDS
-from ``--start`` for ``--duration`` s, exports and builds the C (``ptctrl export mpc``),
-replays the records through the harness (cold multipliers: qrqp's robust start), and
-prints: the C step's p50/p99 [ms] and static memory, the Python step's p50/p99 wall and
-CPU (``time.process_time``) [ms], the ratio Python/C (labelled), the largest difference
-C vs Python (relative, absolute floor 1e-6) and the largest difference of the new iterate
-from ``rti-hpipm``'s.
+from 30 s (140 s, for >= 1000 solves: 110 s gave 952; ``--quick``: 10 s), exports and
+builds the C
+(``ptctrl export mpc``, ``cc -O2 *.c -lm``), replays the records through the harness
+(each step timed best of 3, wall, ``CLOCK_MONOTONIC``; and the whole replay's CPU time
+per step), and times in the same run:
 
-Run ``python benchmarks/bench_mpc_c.py [--start 30 --duration 10]`` (about 3 min).
+- the Python step (:class:`ptctrl.export.mpc_c.RtiStep`: the generated function in
+  CasADi's VM, the identical interior-point QP in NumPy), wall and CPU
+  (``time.process_time``);
+- ``rti-hpipm``'s step (the closed loop's default; compiled CasADi + HPIPM), wall and CPU.
+
+Figures: C p50/p99 wall, C mean CPU per step, static memory, Python p50/p99 wall and CPU,
+the ratios Python/C and rti-hpipm/C (p50 and p99 wall), the largest relative difference
+C vs Python over every output (absolute floor 1e-6), the largest difference of the new
+iterate from rti-hpipm's (scaled), the QP's iterations (max), failed C steps.
+
+Run ``python benchmarks/run.py mpc_c [--quick]`` or this file (``--duration S``). The
+export's build takes about 1.5 min (CasADi-generated sources of ~4 MB).
 """
 
 from __future__ import annotations
@@ -18,20 +28,17 @@ import argparse
 import subprocess
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+from run import Figure
 
 
-def main() -> None:
+def _record(start: float, duration: float) -> tuple[list, object]:
     import ptctrl.evaluation.runner as runner
     from ptctrl.cycles import load_cycle
-    from ptctrl.export.mpc_c import QrqpRtiStep, build_exported, export_mpc
 
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--start", type=float, default=30.0)
-    ap.add_argument("--duration", type=float, default=10.0)
-    args = ap.parse_args()
     records: list = []
     made: dict = {}
     make = runner.make_controller
@@ -45,57 +52,100 @@ def main() -> None:
         return ctrl
 
     runner.make_controller = recording
-    runner.run_closed_loop(
-        "throttle-mpc", load_cycle("udds"), start=args.start, duration=args.duration
-    )
-    rh = made["ctrl"].receding_horizon
+    try:
+        runner.run_closed_loop("throttle-mpc", load_cycle("udds"), start=start, duration=duration)
+    finally:
+        runner.make_controller = make
+    return records, made["ctrl"].receding_horizon
+
+
+def measure(start: float = 30.0, duration: float = 140.0) -> Iterator[Figure]:
+    from ptctrl.export.mpc_c import RtiStep, build_exported, export_mpc
+
+    records, rh = _record(start, duration)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         exp = export_mpc(out / "mpc")
         exe = build_exported(exp.directory)
-        steps = {v: QrqpRtiStep(rh.variant(v).tr) for v in {r[0] for r in records}}
-        lines, py, wall, cpu, dw = [], [], [], [], []
+        steps = {v: RtiStep(rh.variant(v).tr) for v in {r[0] for r in records}}
+        lines, py, wall, cpu, h_wall, h_cpu, dw, its = [], [], [], [], [], [], [], []
         for v, w0, p, lam in records:
             var = rh.variant(v)
             tr = var.tr
+            P = np.asarray(tr.stage_parameters(p), float)
             lam0 = np.zeros(tr.N * tr.nh)
+            inputs = np.concatenate([p[: tr.nX], P.ravel(), w0, lam0])
             lines.append(
-                " ".join(
-                    ["1" if v == "locked" else "0"]
-                    + [repr(float(x)) for x in np.concatenate([p, w0, lam0])]
-                )
+                ("1 " if v == "locked" else "0 ") + " ".join(repr(float(x)) for x in inputs)
             )
             t0, c0 = time.perf_counter(), time.process_time()
-            o = steps[v].step(p[: tr.nX], tr.stage_parameters(p), w0, lam0)
+            o = steps[v].step(p[: tr.nX], P, w0)
             wall.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
+            its.append(steps[v].last.iterations)  # type: ignore[union-attr]
             py.append(np.concatenate(o))
+            t0, c0 = time.perf_counter(), time.process_time()
             ref = var.solver.solve(w0, p, lam)
+            h_wall.append(time.perf_counter() - t0)
+            h_cpu.append(time.process_time() - c0)
             dw.append(float(np.max(np.abs(ref.w - o[1]))))
         (out / "in.txt").write_text("\n".join(lines) + "\n")
-        proc = subprocess.run([str(exe), str(out / "in.txt")], capture_output=True, text=True)
-    figures = dict(
-        ln.split() for ln in proc.stderr.splitlines() if ln.startswith(("step_", "static"))
-    )
-    failed = sum("returned" in ln for ln in proc.stderr.splitlines())
+        proc = subprocess.run(
+            ["bash", "-c", f"time -p {exe} {out / 'in.txt'} 3 > {out / 'out.txt'}"],
+            capture_output=True,
+            text=True,
+        )
+        c_out = (out / "out.txt").read_text().splitlines()
+    err = proc.stderr.splitlines()
+    figures = dict(ln.split()[:2] for ln in err if ln.startswith(("step_", "static", "user ")))
+    failed = sum("returned" in ln for ln in err)
     worst = 0.0
-    for ln, ref in zip(proc.stdout.splitlines(), py, strict=True):
+    for ln, ref_out in zip(c_out, py, strict=True):
         c = np.array(ln.split(), float)
-        worst = max(worst, float(np.max(np.abs(c - ref) / np.maximum(np.abs(ref), 1e-6))))
-    c50, c99 = float(figures["step_time_p50_us"]) / 1e3, float(figures["step_time_p99_us"]) / 1e3
+        worst = max(worst, float(np.max(np.abs(c - ref_out) / np.maximum(np.abs(ref_out), 1e-6))))
+    c50 = float(figures["step_time_p50_us"]) / 1e3
+    c99 = float(figures["step_time_p99_us"]) / 1e3
+    # the harness runs every step 3 times (best-of timing): CPU per step = user / (3 n)
+    c_cpu = float(figures["user"]) / (3 * len(records)) * 1e3
     p50, p99 = (float(np.percentile(wall, q)) * 1e3 for q in (50, 99))
-    print(f"records                     {len(records)} (C steps failed: {failed})")
-    print(f"C step p50 / p99            {c50:.3f} / {c99:.3f} ms (best of 1)")
-    print(f"C static memory             {int(figures['static_memory_bytes']) / 1024:.0f} KiB")
-    print(f"Python step p50 / p99 wall  {p50:.3f} / {p99:.3f} ms")
-    print(
-        "Python step p50 / p99 CPU   "
-        f"{np.percentile(cpu, 50) * 1e3:.3f} / {np.percentile(cpu, 99) * 1e3:.3f} ms"
-    )
-    print(f"ratio Python/C (p50, wall)  {p50 / c50:.2f}x")
-    print(f"C vs Python, max rel diff   {worst:.3g} (abs floor 1e-6)")
-    print(f"vs rti-hpipm, max |dw|      {max(dw):.3g} (scaled iterate)")
+    h50, h99 = (float(np.percentile(h_wall, q)) * 1e3 for q in (50, 99))
+    yield Figure("records", len(records), "steps")
+    yield Figure("c_steps_failed", failed, "steps")
+    yield Figure("c_step_p50_wall", c50, "ms")
+    yield Figure("c_step_p99_wall", c99, "ms")
+    yield Figure("c_step_mean_cpu", c_cpu, "ms")
+    yield Figure("c_static_memory", int(figures["static_memory_bytes"]) / 1024, "KiB")
+    yield Figure("python_step_p50_wall", p50, "ms")
+    yield Figure("python_step_p99_wall", p99, "ms")
+    yield Figure("python_step_p50_cpu", float(np.percentile(cpu, 50)) * 1e3, "ms")
+    yield Figure("python_step_p99_cpu", float(np.percentile(cpu, 99)) * 1e3, "ms")
+    yield Figure("rti_hpipm_step_p50_wall", h50, "ms")
+    yield Figure("rti_hpipm_step_p99_wall", h99, "ms")
+    yield Figure("rti_hpipm_step_p50_cpu", float(np.percentile(h_cpu, 50)) * 1e3, "ms")
+    yield Figure("ratio_python_over_c_p50_wall", p50 / c50, "x")
+    yield Figure("ratio_python_over_c_p99_wall", p99 / c99, "x")
+    yield Figure("ratio_rti_hpipm_over_c_p50_wall", h50 / c50, "x")
+    yield Figure("c_vs_python_max_rel_diff", worst, "(abs floor 1e-6)")
+    yield Figure("vs_rti_hpipm_max_abs_dw", max(dw), "(scaled iterate)")
+    yield Figure("qp_iterations_max", max(its), "iterations")
+    yield Figure("qp_iterations_mean", float(np.mean(its)), "iterations")
+
+
+def run(quick: bool) -> Iterator[Figure]:
+    yield from measure(30.0, 10.0 if quick else 140.0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--start", type=float, default=30.0)
+    ap.add_argument("--duration", type=float, default=140.0)
+    args = ap.parse_args()
+    for fig in measure(args.start, args.duration):
+        print(fig.line(), flush=True)
 
 
 if __name__ == "__main__":
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
     main()

@@ -156,7 +156,9 @@ def solve_dense_qp(
     it = 0
     for it in range(max_iter + 1):
         v = C(x)
-        rd = H @ x + g - Ct(z_l - z_u)
+        Hx = H @ x
+        Clam = Ct(z_l - z_u)
+        rd = Hx + g - Clam
         rp_l = np.where(has_lo, v - lo_f - s_l, 0.0)
         rp_u = np.where(has_hi, hi_f - v - s_u, 0.0)
         mu = float(s_l @ z_l + s_u @ z_u) / nc if nc else 0.0
@@ -164,7 +166,11 @@ def solve_dense_qp(
         err_p = max(
             float(np.max(np.abs(rp_l), initial=0.0)), float(np.max(np.abs(rp_u), initial=0.0))
         )
-        if err_d <= tol_d and err_p <= tol_p and mu <= tol_c:
+        # the dual residual relative to its terms' size too (its rounding floor)
+        size_d = max(
+            float(np.max(np.abs(Hx), initial=0.0)), float(np.max(np.abs(Clam), initial=0.0))
+        )
+        if err_d <= max(tol_d, tol * size_d) and err_p <= tol_p and mu <= tol_c:
             converged = True
             break
         if it == max_iter:

@@ -201,10 +201,12 @@ int ptctrl_qp_solve(int n, int m, const double* H, const double* g, const double
     mul_C(n, m, Ar, rnz, rcol, x, v);
     for (int i = 0; i < M; ++i) W[i] = z_l[i] - z_u[i];
     mul_Ct(n, m, Ar, rnz, rcol, W, rd);
+    double size_d = 0.0; /* the dual residual's terms' size (its rounding floor) */
     for (int j = 0; j < n; ++j) { /* H is symmetric: row j = column j */
       double hx = 0.0;
       const double* Hj = H + (long)j * n;
       for (int k = 0; k < n; ++k) hx += Hj[k] * x[k];
+      size_d = fmax(size_d, fmax(fabs(hx), fabs(rd[j])));
       rd[j] = hx + g[j] - rd[j];
     }
     double mu = 0.0, err_p = 0.0, err_d = 0.0;
@@ -217,7 +219,7 @@ int ptctrl_qp_solve(int n, int m, const double* H, const double* g, const double
     }
     mu = nc ? mu / nc : 0.0;
     for (int j = 0; j < n; ++j) err_d = fmax(err_d, fabs(rd[j]));
-    if (err_d <= tol_d && err_p <= tol_p && mu <= tol_c) {
+    if (err_d <= fmax(tol_d, PTCTRL_QP_TOL * size_d) && err_p <= tol_p && mu <= tol_c) {
       converged = 1;
       break;
     }
