@@ -84,6 +84,7 @@ nav:
       - Operating points and linearization: concepts/operating-points-and-linearization.md
       - Parameters: concepts/parameters.md
       - Fair closed-loop comparisons: concepts/fair-comparison.md
+      - Sensors and estimation: concepts/sensors-and-estimation.md
   - How-to guides:
       - Add a component: how-to/add-a-component.md
       - Write an MPC problem: how-to/write-an-mpc-problem.md
