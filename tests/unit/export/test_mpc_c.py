@@ -159,11 +159,13 @@ def _record(start: float, duration: float) -> tuple[list, object]:
     return records, made["ctrl"].receding_horizon  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow
 def test_exported_step_is_the_rti_step_of_rti_hpipm():
     """The step (condensed QP, interior point) against rti-hpipm's sparse RTI step on
     states recorded from a closed loop (UDDS from 30 s, 2 s): the same QP, so the same
     new iterate to the two solvers' tolerances. Measured: 2.4e-6 on the scaled iterate
-    over 103 steps (O(1) entries; HPIPM stops at its own tolerance); bound 1e-5."""
+    over 103 steps (O(1) entries; HPIPM stops at its own tolerance); bound 1e-5.
+    Slow: 42 s on the shared machine (the Python step is ~150 ms)."""
     records, rh = _record(30.0, 2.0)
     assert len(records) >= 15
     steps: dict[str, RtiStep] = {}
