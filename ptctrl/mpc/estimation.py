@@ -14,7 +14,7 @@ import math
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
@@ -25,6 +25,7 @@ from ptctrl.mpc.control_model import ControlModel
 __all__ = [
     "ExtendedKalmanFilter",
     "FullStateFeedback",
+    "GradeEstimateInput",
     "RoadEkfTuning",
     "RoadGradeMassEkf",
     "SensorFeedback",
@@ -454,15 +455,21 @@ class RoadGradeMassEkf:
         return math.asin(min(max(s, -0.5), 0.5))
 
 
+@runtime_checkable
+class GradeEstimateInput(Protocol):
+    """A controller that previews the road grade and takes an estimate of it."""
+
+    def set_grade_estimate(self, grade: float) -> None:
+        """Road grade [rad] to preview from now on."""
+        ...
+
+
 def announce_grade(controller: object, grade: float) -> None:
-    """Give ``controller`` the grade [rad] to preview from now on, where it has one: the
-    MPCs' ``grade`` attribute (and the shift MPC's preview's). An interim hook until the
-    controllers take a road estimate as an input; a controller without one ignores it."""
-    if isinstance(getattr(controller, "grade", None), int | float):
-        controller.grade = float(grade)  # type: ignore[attr-defined]
-    preview = getattr(controller, "preview", None)
-    if isinstance(getattr(preview, "grade", None), int | float):
-        preview.grade = float(grade)  # type: ignore[union-attr]
+    """Give ``controller`` the grade [rad] to preview from now on, if it previews one
+    (:class:`GradeEstimateInput`: the throttle and shift MPCs); a controller that does
+    not (the baselines react to the speed error alone) is left as it is."""
+    if isinstance(controller, GradeEstimateInput):
+        controller.set_grade_estimate(float(grade))
 
 
 class SensorFeedback:

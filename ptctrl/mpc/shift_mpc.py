@@ -265,6 +265,15 @@ class PreviewCosts:
     def reset(self) -> None:
         self.rows.clear()
 
+    def set_grade(self, grade: float, tolerance: float = 2e-3) -> None:
+        """Preview on ``grade`` [rad] from now on. The cached rows are dropped only when
+        the grade moved by more than ``tolerance`` [rad] from the one they were computed
+        on: an estimate moves a little every sample, and recomputing every row each time
+        would cost the preview its cache for nothing the gear choice can see."""
+        if abs(float(grade) - self.grade) > tolerance:
+            self.rows.clear()
+            self.grade = float(grade)
+
     def __call__(self, t: float, speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(cost, infeasible)``, ``(H, 8)`` each, of the preview at ``t`` [s] over
         ``speeds`` (``(H + 1,)`` [m/s], the first the measured one, then the trace at
@@ -458,6 +467,14 @@ class ShiftMpc:
         info.update(gear=self.gear, lockup=self.lockup.state, fallbacks=dict(self.fallbacks))
         info["solve_time_s"] = time.perf_counter() - t0
         return Action(inputs, modes, info)
+
+    def set_grade_estimate(self, grade: float) -> None:
+        """Road grade [rad] to preview from now on (an estimator's, e.g.
+        :class:`~ptctrl.mpc.estimation.SensorFeedback`'s): the throttle MPC's stages take
+        it at once, the gear plan's preview within :meth:`PreviewCosts.set_grade`'s
+        tolerance."""
+        self.grade = float(grade)
+        self.preview.set_grade(self.grade)
 
     # -- gear plan --------------------------------------------------------------------
     def _plan_gears(self, t: float, v: float, info: dict[str, Any]) -> tuple[int, bool]:

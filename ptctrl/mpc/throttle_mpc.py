@@ -163,6 +163,12 @@ class ThrottleMpc:
         info["fallbacks"] = dict(self.fallbacks)
         return Action(inputs, modes, info)
 
+    def set_grade_estimate(self, grade: float) -> None:
+        """Road grade [rad] to preview from now on, constant over the horizon (an
+        estimator's, e.g. :class:`~ptctrl.mpc.estimation.SensorFeedback`'s); it replaces
+        the :attr:`grade` given at construction."""
+        self.grade = float(grade)
+
     # -- internals --------------------------------------------------------------------
     def _grade(self, t: float) -> float:
         return float(self.grade(t)) if callable(self.grade) else float(self.grade)
