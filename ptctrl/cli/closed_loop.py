@@ -115,12 +115,12 @@ def _run(args: argparse.Namespace) -> int:
         duration=segment.duration if args.start else None,
         sensors=sensors,
     )
-    summary = {**run.kpis.summary(), "feedback": run.feedback}
+    summary = run.kpis.summary()
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         run.plot().savefig(args.out / "closed_loop.png", dpi=110, bbox_inches="tight")
         run.run.result.to_dataframe().to_csv(args.out / "trajectory.csv")
-        kpis = {**run.kpis.to_dict(), "feedback": run.feedback}
+        kpis = run.kpis.to_dict()
         (args.out / "kpis.json").write_text(json.dumps(kpis, indent=2))
     if args.json:
         print(json.dumps(summary, indent=2))

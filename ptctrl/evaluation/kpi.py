@@ -57,6 +57,9 @@ class MpcKpis(CycleKpis):
     ----------
     controller, plant
         Names of the controller and the plant.
+    feedback
+        What the controller read: ``"truth"`` (the plant's signals) or ``"sensors"``
+        (readings of a sensor set, behind an estimator).
     time_in_gear_s
         Seconds spent in each gear (``"1"`` … ``"4"``, ``"N"``).
     solve_ms
@@ -94,6 +97,7 @@ class MpcKpis(CycleKpis):
 
     controller: str = ""
     plant: str = ""
+    feedback: str = "truth"
     time_in_gear_s: dict[str, float] = field(default_factory=dict)
     solve_ms: dict[str, float] = field(default_factory=dict)
     step_ms: dict[str, float] = field(default_factory=dict)
@@ -117,6 +121,7 @@ class MpcKpis(CycleKpis):
             {
                 "controller": self.controller,
                 "plant": self.plant,
+                "feedback": self.feedback,
                 "cycle": self.cycle,
                 "distance_km": self.distance_km,
                 "fuel_g": self.fuel_g,
@@ -177,6 +182,7 @@ def closed_loop_kpis(
         **asdict(base),
         controller=controller,
         plant=plant,
+        feedback=run.feedback,
         time_in_gear_s=time_in_gear,
         solve_ms=percentiles_ms(np.array(solve) if solve else run.step_time_s),
         step_ms=percentiles_ms(run.step_time_s),

@@ -29,6 +29,9 @@ def test_production_on_sensors_tracks_like_on_truth(values) -> None:
     )
     assert truth.feedback == "truth"
     assert sensed.feedback == "sensors"
+    # the KPIs say which (and so their JSON, the CLI's and kpis.json)
+    assert truth.kpis.feedback == "truth"
+    assert sensed.kpis.summary()["feedback"] == "sensors"
     # measured: 0.119 vs 0.130 km/h, fuel within 0.01 %
     assert sensed.kpis.speed_rms_error_kmh == pytest.approx(
         truth.kpis.speed_rms_error_kmh, abs=0.05
