@@ -88,14 +88,8 @@ class Oracle:
         return self.inner.step(t, y)
 
 
-def main() -> None:
-    import ptctrl.evaluation.runner as runner
-    import ptctrl.progress as progress
-    from ptctrl.cycles import load_cycle
-    from ptctrl.plant.driveline import RoadLoad
-    from ptctrl.powertrain import default_parameters
-    from ptctrl.sensors import SensorSet
-
+def parser() -> argparse.ArgumentParser:
+    """The scenario's options (module docstring)."""
     ap = argparse.ArgumentParser()
     ap.add_argument("--cycle", default="udds")
     ap.add_argument("--controller", default="shift-mpc")
@@ -110,7 +104,18 @@ def main() -> None:
     ap.add_argument("--settle", type=float, default=30.0)
     ap.add_argument("--runs", default="truth,oracle,sensors")
     ap.add_argument("--json", default=None)
-    args = ap.parse_args()
+    return ap
+
+
+def measure(args: argparse.Namespace) -> dict[str, dict[str, float]]:
+    """Figures per run (``truth``, ``oracle``, ``sensors``) of the scenario ``args``."""
+    import ptctrl.evaluation.runner as runner
+    import ptctrl.progress as progress
+    from ptctrl.cycles import load_cycle
+    from ptctrl.plant.driveline import RoadLoad
+    from ptctrl.powertrain import default_parameters
+    from ptctrl.sensors import SensorSet
+
     progress.set_quiet(True)
     cycle = load_cycle(args.cycle)
     values = default_parameters()
@@ -166,22 +171,61 @@ def main() -> None:
             row["mass_max_error_percent"] = float(100 * np.max(np.abs(m[sel] / args.mass - 1)))
             row["mass_final_error_percent"] = float(100 * (m[-1] / args.mass - 1))
         out[name] = row
+    return out
+
+
+def percent(value: float, reference: float) -> float:
+    """``value`` against ``reference`` [%] (``nan`` for a zero reference, e.g. the jerk of
+    a segment the car spends at rest)."""
+    return 100 * (value / reference - 1) if reference else float("nan")
+
+
+def comparisons(out: dict[str, dict[str, float]]) -> dict[str, float]:
+    """The sensors run against truth and oracle: speed RMS [km/h], fuel, jerk and shifts
+    [%] differences (acceptance: 0.2 km/h, 1 %, 10 %, 10 %)."""
+    res: dict[str, float] = {}
+    s = out.get("sensors")
+    for ref in ("truth", "oracle"):
+        if s is None or ref not in out:
+            continue
+        r = out[ref]
+        res[f"vs_{ref}_speed_rms_kmh"] = s["speed_rms_error_kmh"] - r["speed_rms_error_kmh"]
+        res[f"vs_{ref}_fuel_percent"] = percent(s["fuel_g"], r["fuel_g"])
+        res[f"vs_{ref}_jerk_percent"] = percent(s["jerk_rms_m_s3"], r["jerk_rms_m_s3"])
+        same = s["shifts"] == r["shifts"]  # also 0 against 0, where a ratio is undefined
+        res[f"vs_{ref}_shifts_percent"] = 0.0 if same else percent(s["shifts"], r["shifts"])
+    return res
+
+
+def run(quick: bool) -> Any:
+    """``python benchmarks/run.py sensors_estimation [--quick]``: the default scenario
+    on the full UDDS (``--quick``: its first 120 s), as figures."""
+    from run import Figure
+
+    out = measure(parser().parse_args(["--duration", "120"] if quick else []))
+    for name, row in out.items():
+        for key, value in row.items():
+            yield Figure(f"{name}_{key}", value, "")
+    for key, value in comparisons(out).items():
+        yield Figure(f"sensors_{key}", value, "(sensors minus reference)")
+
+
+def main() -> None:
+    args = parser().parse_args()
+    out = measure(args)
+    for name, row in out.items():
         print(name, {a: round(b, 4) for a, b in row.items()}, flush=True)
+    diff = comparisons(out)
+    for ref in ("truth", "oracle"):
+        if f"vs_{ref}_fuel_percent" in diff:
+            print(
+                f"sensors vs {ref}: speed RMS {diff[f'vs_{ref}_speed_rms_kmh']:+.3f} km/h"
+                f" (<= 0.2), fuel {diff[f'vs_{ref}_fuel_percent']:+.2f} % (|.| <= 1), jerk"
+                f" {diff[f'vs_{ref}_jerk_percent']:+.1f} % (|.| <= 10), shifts"
+                f" {diff[f'vs_{ref}_shifts_percent']:+.1f} % (|.| <= 10)"
+            )
     if "sensors" in out:
         s = out["sensors"]
-        for ref in ("truth", "oracle"):
-            if ref not in out:
-                continue
-            r = out[ref]
-            d_speed = s["speed_rms_error_kmh"] - r["speed_rms_error_kmh"]
-            d_fuel = 100 * (s["fuel_g"] / r["fuel_g"] - 1)
-            d_jerk = 100 * (s["jerk_rms_m_s3"] / r["jerk_rms_m_s3"] - 1)
-            d_shift = 100 * (s["shifts"] / max(r["shifts"], 1.0) - 1)
-            print(
-                f"sensors vs {ref}: speed RMS {d_speed:+.3f} km/h (<= 0.2), fuel {d_fuel:+.2f} %"
-                f" (|.| <= 1), jerk {d_jerk:+.1f} % (|.| <= 10), shifts {d_shift:+.1f} %"
-                f" (|.| <= 10)"
-            )
         print(
             f"estimator after {args.settle:g} s: grade RMS error "
             f"{s['grade_rms_error_percent']:.3f} % grade (<= 0.5), mass error max "
