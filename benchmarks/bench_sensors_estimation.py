@@ -80,7 +80,7 @@ class Oracle:
         self.inner.reset(t0)
 
     def step(self, t: float, y: Any) -> Any:
-        from ptctrl.mpc.estimation import announce_grade
+        from ptctrl.mpc.sensor_feedback import announce_grade
 
         th = self.grade(t)
         s = self.k * (math.sin(th) + self.c_r * math.cos(th)) - self.c_r

@@ -280,9 +280,9 @@ def run_closed_loop(
     sensors
         A sensor layer (:class:`ptctrl.sensors.SensorSet`, any
         :class:`~ptctrl.sim.closed_loop.Sensing`): the controller runs on its readings
-        behind the estimator :class:`~ptctrl.mpc.estimation.SensorFeedback` (a
-        :class:`~ptctrl.mpc.estimation.RoadGradeMassEkf` with the sensors' noise and
-        ``estimator_tuning``, a :class:`~ptctrl.mpc.estimation.RoadEkfTuning`), which
+        behind the estimator :class:`~ptctrl.mpc.sensor_feedback.SensorFeedback` (a
+        :class:`~ptctrl.mpc.road_estimation.RoadGradeMassEkf` with the sensors' noise and
+        ``estimator_tuning``, a :class:`~ptctrl.mpc.road_estimation.RoadEkfTuning`), which
         announces the estimated grade to it. ``None`` (default): on the plant's signals.
     road_grade
         The plant's road grade [rad] (constant, a function of time or a table) when it
@@ -346,7 +346,8 @@ def run_closed_loop(
     )
     ctrl = make_controller(controller, ctx)
     if sensors is not None:
-        from ptctrl.mpc.estimation import RoadGradeMassEkf, SensorFeedback
+        from ptctrl.mpc.road_estimation import RoadGradeMassEkf
+        from ptctrl.mpc.sensor_feedback import SensorFeedback
 
         std = getattr(sensors, "measurement_std", None)
         ekf = RoadGradeMassEkf(model_values, dt, std, estimator_tuning)

@@ -470,7 +470,7 @@ class ShiftMpc:
 
     def set_grade_estimate(self, grade: float) -> None:
         """Road grade [rad] to preview from now on (an estimator's, e.g.
-        :class:`~ptctrl.mpc.estimation.SensorFeedback`'s): the throttle MPC's stages take
+        :class:`~ptctrl.mpc.sensor_feedback.SensorFeedback`'s): the throttle MPC's stages take
         it at once, the gear plan's preview within :meth:`PreviewCosts.set_grade`'s
         tolerance."""
         self.grade = float(grade)

@@ -165,7 +165,7 @@ class ThrottleMpc:
 
     def set_grade_estimate(self, grade: float) -> None:
         """Road grade [rad] to preview from now on, constant over the horizon (an
-        estimator's, e.g. :class:`~ptctrl.mpc.estimation.SensorFeedback`'s); it replaces
+        estimator's, e.g. :class:`~ptctrl.mpc.sensor_feedback.SensorFeedback`'s); it replaces
         the :attr:`grade` given at construction."""
         self.grade = float(grade)
 

@@ -223,7 +223,7 @@ def simulate_closed_loop(
         if unprovided:
             raise SimulationError(
                 f"controller reads {unprovided}, which no sensor provides (wrap it in an "
-                "estimator: ptctrl.mpc.estimation.SensorFeedback)"
+                "estimator: ptctrl.mpc.sensor_feedback.SensorFeedback)"
             )
 
     def sense(t_s: float) -> None:

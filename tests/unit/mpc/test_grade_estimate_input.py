@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ptctrl.controllers import BaselineController
-from ptctrl.mpc.estimation import GradeEstimateInput, announce_grade
 from ptctrl.mpc.quasi_static import cached_model
+from ptctrl.mpc.sensor_feedback import GradeEstimateInput, announce_grade
 from ptctrl.mpc.shift_mpc import PreviewCosts, ShiftMpc
 from ptctrl.mpc.throttle_mpc import ThrottleMpc
 
