@@ -186,10 +186,13 @@ def test_exported_step_is_the_rti_step_of_rti_hpipm():
 @needs_cc
 @pytest.mark.slow
 @pytest.mark.xfail(
+    run=False,
     strict=True,
     reason="measured (benchmarks/bench_mpc_c.py, 952 UDDS steps): 18 steps hit the QP's"
     " 50-iteration cap unconverged, and there C and Python differ by up to 1.4e-2;"
-    " the converged steps agree to ~1e-12",
+    " the converged steps agree to ~1e-12. Not run in CI: it took 2210 s of the slow"
+    " selection (the Python reference step in CasADi's VM, ~1 s per step under load) for"
+    " a known failure; run it with --runxfail once the QP's stall is fixed",
 )
 def test_generated_c_matches_the_python_step_over_1000_recorded_steps(tmp_path: Path):
     """Build the export with cc -O2 *.c -lm, replay >= 1000 closed-loop steps (UDDS from
