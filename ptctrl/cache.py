@@ -496,13 +496,7 @@ def shared_library_function(fn: ca.Function, *, flags: tuple[str, ...] = ("-O1",
         except (OSError, subprocess.CalledProcessError, RuntimeError):
             check_interrupt()  # the compiler died of a Ctrl-C: stop, do not fall back
             return fn
-    try:
-        ext = ca.external(fn.name(), str(lib))
-    except RuntimeError:
-        lib.unlink(missing_ok=True)
-        return fn
-    _LOADED[key] = ext
-    return ext
+    return _load_library(key, lib, fn)
 
 
 def _build_library(fn: ca.Function, lib: Path, flags: tuple[str, ...]) -> None:
