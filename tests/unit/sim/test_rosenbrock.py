@@ -18,8 +18,6 @@ import pytest
 from ptctrl import cache
 from ptctrl.cycles import load_cycle
 from ptctrl.errors import SimulationError
-from ptctrl.plant import PlantBuilder
-from ptctrl.plant.library import Inertia, SpringDamper, TorqueSource
 from ptctrl.powertrain import build_powertrain, run_cycle, solver_defaults
 from ptctrl.sim import SolverOptions, simulate
 
@@ -37,19 +35,8 @@ def _kpis(plant, options, duration: float = 120.0):
     return run_cycle(load_cycle("wltc").segment(0.0, duration), plant=plant, options=options).kpis
 
 
-def _shaft():
-    b = PlantBuilder()
-    src = b.add(TorqueSource("T"))
-    j1, j2, shaft = b.add(Inertia("J1")), b.add(Inertia("J2")), b.add(SpringDamper("shaft"))
-    b.connect(src.flange, j1.flange_a)
-    b.connect(j1.flange_b, shaft.flange_a)
-    b.connect(shaft.flange_b, j2.flange_a)
-    return b.build()
-
-
-def test_ros2_is_second_order_on_a_two_mass_shaft() -> None:
-    plant = _shaft()
-    params = {"J1.J": 0.5, "J2.J": 2.0, "shaft.c": 1000.0, "shaft.d": 2.0}
+def test_ros2_is_second_order_on_a_two_mass_shaft(two_mass_shaft) -> None:
+    plant, params = two_mass_shaft(damping=2.0)
     period = 2 * np.pi / np.sqrt(1000.0 * 2.5 / 1.0)
     run = dict(params=params, inputs={"T.tau": 3.0}, t_final=3 * period, x0={"J1.w": 1.0})
     exact = simulate(plant, dt=period / 4, options=SolverOptions(1e-12, 1e-12), **run)

@@ -5,21 +5,10 @@ import pytest
 
 from ptctrl.errors import SimulationError
 from ptctrl.plant import PlantBuilder
-from ptctrl.plant.library import IdealGear, Inertia, SpringDamper, TorqueSource
+from ptctrl.plant.library import IdealGear, Inertia, TorqueSource
 from ptctrl.sim import SolverOptions, simulate
 
 TIGHT = SolverOptions(rtol=1e-11, atol=1e-12)
-
-
-def _two_mass_shaft(damping: float = 0.0):
-    b = PlantBuilder()
-    src = b.add(TorqueSource("T"))
-    j1, j2, shaft = b.add(Inertia("J1")), b.add(Inertia("J2")), b.add(SpringDamper("shaft"))
-    b.connect(src.flange, j1.flange_a)
-    b.connect(j1.flange_b, shaft.flange_a)
-    b.connect(shaft.flange_b, j2.flange_a)
-    params = {"J1.J": 0.5, "J2.J": 2.0, "shaft.c": 1000.0, "shaft.d": damping}
-    return b.build(), params
 
 
 def _crossing_times(t, y, level):
@@ -27,8 +16,8 @@ def _crossing_times(t, y, level):
     return t[i] - (y[i] - level) * (t[i + 1] - t[i]) / (y[i + 1] - y[i])
 
 
-def test_two_inertia_natural_frequency_and_energy():
-    plant, params = _two_mass_shaft()
+def test_two_inertia_natural_frequency_and_energy(two_mass_shaft):
+    plant, params = two_mass_shaft()
     j1, j2, c = 0.5, 2.0, 1000.0
     omega = np.sqrt(c * (j1 + j2) / (j1 * j2))
     period = 2 * np.pi / omega
@@ -44,8 +33,8 @@ def test_two_inertia_natural_frequency_and_energy():
     assert np.max(np.abs(energy - energy[0])) / energy[0] < 1e-6
 
 
-def test_damped_shaft_dissipates_what_it_declares():
-    plant, params = _two_mass_shaft(damping=5.0)
+def test_damped_shaft_dissipates_what_it_declares(two_mass_shaft):
+    plant, params = two_mass_shaft(damping=5.0)
     res = simulate(plant, params, {"T.tau": 0.0}, 0.5, x0={"J1.w": 1.0}, dt=1e-4, options=TIGHT)
     stored = res.energy[:, 0] + res.energy[:, 1]
     dissipated = np.concatenate(
@@ -72,29 +61,29 @@ def test_gear_acceleration_without_hand_lumping():
     np.testing.assert_allclose(res["J2.w"], res["J1.w"] / n, rtol=1e-12)
 
 
-def test_missing_and_unknown_inputs_are_named():
-    plant, params = _two_mass_shaft()
+def test_missing_and_unknown_inputs_are_named(two_mass_shaft):
+    plant, params = two_mass_shaft()
     with pytest.raises(SimulationError, match=r"no value given for inputs \['T\.tau'\]"):
         simulate(plant, params, {}, 1.0)
     with pytest.raises(SimulationError, match=r"unknown inputs \['T\.torque'\]"):
         simulate(plant, params, {"T.tau": 0.0, "T.torque": 1.0}, 1.0)
 
 
-def test_non_finite_input_reports_time():
-    plant, params = _two_mass_shaft()
+def test_non_finite_input_reports_time(two_mass_shaft):
+    plant, params = two_mass_shaft()
     with pytest.raises(SimulationError, match=r"input 'T\.tau' is nan at t = 0\.5"):
         simulate(plant, params, {"T.tau": lambda t: np.nan if t >= 0.5 else 1.0}, 1.0, dt=0.1)
 
 
-def test_failing_integration_names_time_mode_and_state():
-    plant, params = _two_mass_shaft()
+def test_failing_integration_names_time_mode_and_state(two_mass_shaft):
+    plant, params = two_mass_shaft()
     tight_steps = SolverOptions(max_num_steps=3)
     with pytest.raises(SimulationError, match=r"integration failed between t = 0 s.*J1\.w"):
         simulate(plant, params, {"T.tau": 1.0}, 1.0, x0={"J1.w": 1.0}, dt=0.5, options=tight_steps)
 
 
-def test_result_table_and_plot():
-    plant, params = _two_mass_shaft()
+def test_result_table_and_plot(two_mass_shaft):
+    plant, params = two_mass_shaft()
     res = simulate(plant, params, {"T.tau": 1.0}, 0.1, dt=0.01)
     df = res.to_dataframe()
     assert "J1.w" in df.columns
