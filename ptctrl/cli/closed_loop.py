@@ -6,9 +6,11 @@ import argparse
 import json
 
 from ptctrl.cli.common import (
+    add_feedback_options,
     add_parameter_options,
     add_segment_options,
     cycle_segment,
+    feedback_arguments,
     parameter_overrides,
 )
 from ptctrl.cli.options import MAX_DT, MAX_GRADE_PERCENT, integer, number, output_folder
@@ -25,6 +27,8 @@ examples:
   ptctrl closed-loop --cycle hwfet --controller baseline --out out/hwfet-baseline
   ptctrl closed-loop --cycle udds --duration 30 --controller throttle-mpc --solver ipopt
   ptctrl closed-loop --cycle udds --start 200 --duration 60 --controller shift-mpc --sensors
+  ptctrl closed-loop --cycle udds --duration 120 --controller shift-mpc --sensors \\
+      --road-grade 4 --mass-factor 1.2 --out out/sensors
 """
 
 
@@ -64,7 +68,8 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
             "%", ge=-MAX_GRADE_PERCENT, le=MAX_GRADE_PERCENT, why="no car climbs a steeper road"
         ),
         default=0.0,
-        help=f"road grade [%%], within +-{MAX_GRADE_PERCENT:g}",
+        help=f"road grade [%%] the controller is told (and the plant's, unless --road-grade), "
+        f"within +-{MAX_GRADE_PERCENT:g}",
     )
     parser.add_argument("--solver", choices=sorted(SOLVERS), help="MPC solver")
     parser.add_argument(
@@ -73,13 +78,7 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", type=output_folder, help="write plots, trajectory CSV and JSON to this folder"
     )
-    parser.add_argument(
-        "--sensors",
-        action="store_true",
-        help="run the controller on the [sensors] set's readings behind the road-grade and "
-        "mass EKF (default: on the plant's true signals); override values with "
-        "--set sensors.KEY=VALUE",
-    )
+    add_feedback_options(parser)
     parser.add_argument("--json", action="store_true", help="print the KPIs as JSON")
     add_parameter_options(parser)
     parser.set_defaults(func=_run)
@@ -95,11 +94,6 @@ def _run(args: argparse.Namespace) -> int:
 
     from ptctrl.evaluation.runner import grade_rad, run_closed_loop
 
-    sensors = None
-    if args.sensors:
-        from ptctrl.sensors import SensorSet
-
-        sensors = SensorSet.from_parameters(params or {})
     options = {k: getattr(args, k) for k in ("solver", "horizon") if getattr(args, k) is not None}
     # a --start runs from the trace's state there (a trimmed state where it moves); the
     # run covers the same segment, re-timed to start at 0
@@ -113,14 +107,20 @@ def _run(args: argparse.Namespace) -> int:
         options=options,
         start=args.start or None,
         duration=segment.duration if args.start else None,
-        sensors=sensors,
+        **feedback_arguments(args, params),
     )
     summary = run.kpis.summary()
+    if run.feedback == "sensors":
+        summary["estimation"] = run.estimation_errors().to_dict()
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         run.plot().savefig(args.out / "closed_loop.png", dpi=110, bbox_inches="tight")
         run.run.result.to_dataframe().to_csv(args.out / "trajectory.csv")
         kpis = run.kpis.to_dict()
+        if run.feedback == "sensors":
+            fig = run.plot_estimates()
+            fig.savefig(args.out / "estimates.png", dpi=110, bbox_inches="tight")
+            kpis["estimation"] = summary["estimation"]
         (args.out / "kpis.json").write_text(json.dumps(kpis, indent=2))
     if args.json:
         print(json.dumps(summary, indent=2))

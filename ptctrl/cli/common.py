@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import difflib
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-from ptctrl.cli.options import number, set_option
+from ptctrl.cli.options import MAX_GRADE_PERCENT, number, set_option
 from ptctrl.errors import ParameterError
 
 if TYPE_CHECKING:
@@ -15,10 +15,14 @@ if TYPE_CHECKING:
     from ptctrl.plant.parameters import ParameterSet
 
 __all__ = [
+    "MASS_FACTOR_MAX",
+    "MASS_FACTOR_MIN",
+    "add_feedback_options",
     "add_parameter_options",
     "add_segment_options",
     "check_overrides_known",
     "cycle_segment",
+    "feedback_arguments",
     "load_parameter_file",
     "parameter_overrides",
     "require_parameters",
@@ -43,6 +47,58 @@ def add_parameter_options(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="override one parameter [SI unit], e.g. --set converter.A=0.0105 (repeatable)",
     )
+
+
+#: Range of ``--mass-factor``: from a car 30 % lighter than its model (stripped, no
+#: driver) to one carrying its own mass again (a heavy trailer) [1].
+MASS_FACTOR_MIN, MASS_FACTOR_MAX = 0.7, 2.0
+
+
+def add_feedback_options(parser: argparse.ArgumentParser) -> None:
+    """Add what a closed loop's controller reads and what it is not told: ``--sensors``,
+    ``--road-grade PERCENT`` (the plant's grade, unannounced) and ``--mass-factor F``
+    (a payload unknown to the controller)."""
+    parser.add_argument(
+        "--sensors",
+        action="store_true",
+        help="run the controller on the [sensors] set's readings behind the road-grade and "
+        "mass EKF (default: on the plant's true signals); override values with "
+        "--set sensors.KEY=VALUE",
+    )
+    parser.add_argument(
+        "--road-grade",
+        type=number(
+            "%", ge=-MAX_GRADE_PERCENT, le=MAX_GRADE_PERCENT, why="no car climbs a steeper road"
+        ),
+        metavar="PERCENT",
+        help="the plant's road grade [%%] when it is not the one the controller is told "
+        "(--grade, default 0): a hill the controller meets unannounced",
+    )
+    parser.add_argument(
+        "--mass-factor",
+        type=number(ge=MASS_FACTOR_MIN, le=MASS_FACTOR_MAX),
+        default=1.0,
+        metavar="F",
+        help="the plant's vehicle mass over the controller model's [1], e.g. 1.2 for a 20 %% "
+        f"payload the controller is not told about; within {MASS_FACTOR_MIN:g}..."
+        f"{MASS_FACTOR_MAX:g}",
+    )
+
+
+def feedback_arguments(args: argparse.Namespace, params: ParameterSet) -> dict[str, Any]:
+    """The keyword arguments of :func:`ptctrl.evaluation.runner.run_closed_loop` the
+    options of :func:`add_feedback_options` give (``sensors``, ``road_grade``,
+    ``mass_factor``); ``params`` is the run's parameter set (the sensors' values)."""
+    from ptctrl.evaluation.runner import grade_rad
+
+    out: dict[str, Any] = {"mass_factor": args.mass_factor}
+    if args.sensors:
+        from ptctrl.sensors import SensorSet
+
+        out["sensors"] = SensorSet.from_parameters(params)
+    if args.road_grade is not None:
+        out["road_grade"] = grade_rad(args.road_grade)
+    return out
 
 
 def add_segment_options(

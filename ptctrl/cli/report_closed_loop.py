@@ -6,9 +6,11 @@ import argparse
 from pathlib import Path
 
 from ptctrl.cli.common import (
+    add_feedback_options,
     add_parameter_options,
     add_segment_options,
     cycle_segment,
+    feedback_arguments,
     parameter_overrides,
 )
 from ptctrl.cli.options import output_folder
@@ -26,9 +28,14 @@ examples:
       throttle-mpc --out /tmp/cl
   ptctrl report closed-loop --start 250 --duration 60 --controllers thesis production \\
       --out /tmp/cl-moving
+  ptctrl report closed-loop --duration 120 --controllers production shift-mpc --sensors \\
+      --road-grade 4 --mass-factor 1.2 --out /tmp/cl-sensors
 
 The folder gets index.html (KPI table, drivability violations by kind, speed/gear/throttle/
-engine-speed traces, histogram of controller step times) and kpis.json. --robustness DIR
+engine-speed traces, histogram of controller step times) and kpis.json. With --sensors
+every controller runs on the sensor set behind the road-grade and mass estimator, and the
+report adds the estimator's errors and its estimates against the plant's truth, with
+their error bands. --robustness DIR
 adds the tables and figures of a control-robustness study written to DIR by
 'ptctrl study run control-robustness --out DIR'.
 """
@@ -60,6 +67,7 @@ def register_closed_loop(sub: argparse._SubParsersAction) -> None:
         help="add the tables and figures of a control-robustness study written to DIR "
         "('ptctrl study run control-robustness --out DIR')",
     )
+    add_feedback_options(parser)
     parser.add_argument("--out", type=output_folder, required=True, help="output folder")
     add_parameter_options(parser)
     parser.set_defaults(func=_run)
@@ -86,6 +94,7 @@ def _run(args: argparse.Namespace) -> int:
     full = load_cycle(args.cycle)
     cycle = cycle_segment(full, args.start, duration, clip=args.duration is None)
     params = parameter_overrides(args)
+    feedback = feedback_arguments(args, params)
     runs = {}
     for name in args.controllers:
         print(f"{name} on {cycle.name} ...", flush=True)
@@ -98,6 +107,7 @@ def _run(args: argparse.Namespace) -> int:
             dt=0.1,
             start=args.start or None,
             duration=cycle.duration if args.start else None,
+            **feedback,
         )
     path = write_closed_loop_report(
         runs,

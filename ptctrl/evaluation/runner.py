@@ -11,7 +11,12 @@ import numpy as np
 
 from ptctrl.controllers.drivability import DrivabilityConstraints, split_calibration
 from ptctrl.cycles import DriveCycle
-from ptctrl.errors import PtctrlError, SimulationError
+from ptctrl.errors import ParameterError, SimulationError
+from ptctrl.evaluation.estimation import (
+    EstimationErrors,
+    estimation_errors,
+    logged_estimates,
+)
 from ptctrl.evaluation.kpi import MpcKpis, closed_loop_kpis
 from ptctrl.evaluation.registry import ControllerContext, make_controller, plant_spec
 from ptctrl.plant import Plant
@@ -46,6 +51,9 @@ class ClosedLoopRun:
     controller: Controller
     run: ClosedLoopResult
     kpis: MpcKpis
+    #: The plant's vehicle mass over the controllers' model's [1] (1: the controllers
+    #: know the car's mass; 1.2: a 20 % payload they were not told about).
+    mass_factor: float = 1.0
 
     @property
     def feedback(self) -> str:
@@ -88,10 +96,23 @@ class ClosedLoopRun:
         fig.tight_layout()
         return fig
 
+    def estimation_errors(self, settle_s: float | None = None) -> EstimationErrors:
+        """The road-grade/mass estimator's errors against the plant's truth from
+        ``settle_s`` [s] on (:func:`~ptctrl.evaluation.estimation.estimation_errors`;
+        ``None``: from 30 s, or from the start in a shorter run).
+
+        Raises
+        ------
+        PtctrlError
+            The run was not on sensors, or ``settle_s`` leaves no sample.
+        """
+        return estimation_errors(self.run, self.mass_factor, settle_s)
+
     def plot_estimates(self, mass_factor: float | None = None) -> Figure:
         """Estimate vs truth of a run on sensors, with ±2σ error bands: road grade [%]
         (truth: the plant's ``vehicle.grade``), mass over the controller's [1] (truth:
-        ``mass_factor`` if given) and the vehicle speed's estimation error [km/h].
+        ``mass_factor``, default the run's :attr:`mass_factor`) and the vehicle speed's
+        estimation error [km/h].
 
         Raises
         ------
@@ -100,20 +121,13 @@ class ClosedLoopRun:
         """
         import matplotlib.pyplot as plt
 
-        est = [a.info.get("estimate") for a in self.run.actions]
-        if not est or any(e is None for e in est):
-            raise PtctrlError(
-                f"run on {self.feedback}: no estimates to plot (run with sensors=...)"
-            )
+        est = logged_estimates(self.run)
         t = self.run.t
         res = self.run.result
-
-        def col(key: str) -> np.ndarray:
-            return np.array([float(e[key]) for e in est])  # type: ignore[index]
-
-        g, sg = col("grade"), col("grade_std")
-        m, sm = col("mass_factor"), col("mass_factor_std")
-        v, sv = col("vehicle.v"), col("vehicle.v_std")
+        mass_factor = self.mass_factor if mass_factor is None else mass_factor
+        g, sg = est["grade"], est["grade_std"]
+        m, sm = est["mass_factor"], est["mass_factor_std"]
+        v, sv = est["vehicle.v"], est["vehicle.v_std"]
         fig, ax = plt.subplots(3, 1, sharex=True, figsize=(9, 8))
         pct = 100 * np.tan(g)
         ax[0].fill_between(t, 100 * np.tan(g - 2 * sg), 100 * np.tan(g + 2 * sg), alpha=0.3,
@@ -123,8 +137,7 @@ class ClosedLoopRun:
         ax[0].set_ylabel("grade [%]")
         ax[1].fill_between(t, m - 2 * sm, m + 2 * sm, alpha=0.3, label="±2σ")
         ax[1].plot(t, m, lw=1.2, label="estimate")
-        if mass_factor is not None:
-            ax[1].axhline(mass_factor, color="k", ls="--", lw=1, label="truth")
+        ax[1].axhline(mass_factor, color="k", ls="--", lw=1, label="truth")
         ax[1].set_ylabel("mass / model's [1]")
         err = [m_s_to_kmh(x) for x in v - res["vehicle.v"]]
         band = [m_s_to_kmh(2 * x) for x in sv]
@@ -242,6 +255,7 @@ def run_closed_loop(
     sensors: Sensing | None = None,
     road_grade: SignalLike | None = None,
     plant_overrides: Mapping[str, float] | None = None,
+    mass_factor: float = 1.0,
     estimator_tuning: Any = None,
 ) -> ClosedLoopRun:
     """Drive ``cycle`` (from ``start``) with the controller ``controller``.
@@ -290,7 +304,10 @@ def run_closed_loop(
         previews ``grade``. The car starts held on ``grade``.
     plant_overrides
         Parameter values (by path) the plant takes but the controllers' models do not
-        (e.g. ``{"vehicle.m": 1.2 * m}``: a payload unknown to the controller).
+        (e.g. ``{"converter.K": ...}``: a plant that differs from the controllers' model).
+    mass_factor
+        The plant's vehicle mass over the controllers' model's [1], applied after
+        ``plant_overrides`` (1.2: a 20 % payload the controllers are not told about).
 
     Raises
     ------
@@ -318,6 +335,10 @@ def run_closed_loop(
     model_values = {**_model_parameters(spec.engine, values), **calibration}
     if plant_overrides:
         values = values.with_overrides(dict(plant_overrides))
+    if not (math.isfinite(mass_factor) and mass_factor > 0.0):
+        raise ParameterError(f"mass_factor {mass_factor:g}: must be a positive number")
+    if mass_factor != 1.0:
+        values = values.with_overrides({"vehicle.m": mass_factor * float(values["vehicle.m"])})
     gear, pedal, opts = 1, None, dict(options or {})
     if start is None:
         x0, modes = standstill_state(model, values, grade=grade)
@@ -367,4 +388,5 @@ def run_closed_loop(
     kpis = closed_loop_kpis(
         run, cycle, controller=controller, plant=plant, constraints=ctx.constraints
     )
-    return ClosedLoopRun(cycle, ctrl, run, kpis)
+    mass_factor = float(values["vehicle.m"]) / float(model_values["vehicle.m"])
+    return ClosedLoopRun(cycle, ctrl, run, kpis, mass_factor)

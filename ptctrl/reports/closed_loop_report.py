@@ -56,6 +56,16 @@ class ClosedLoopRunLike(Protocol):
     def kpis(self) -> Any: ...
 
 
+class SensedRunLike(ClosedLoopRunLike, Protocol):
+    """A run on sensors (:class:`~ptctrl.evaluation.runner.ClosedLoopRun` with
+    ``sensors=``): its estimator's errors and the estimates against the truth."""
+
+    def estimation_errors(self, settle_s: float | None = None) -> Any: ...
+    def plot_estimates(self, mass_factor: float | None = None) -> Figure: ...
+    @property
+    def mass_factor(self) -> float: ...
+
+
 class RobustnessView(Protocol):
     """What the report shows of a robustness study
     (:class:`ptctrl.study.control_robustness.RobustnessResult`)."""
@@ -85,10 +95,21 @@ _KPI_ROWS = (
 #: Rows of the closed-loop KPIs (:class:`~ptctrl.evaluation.kpi.MpcKpis`), shown when every
 #: run has them (runs of :func:`~ptctrl.evaluation.runner.run_closed_loop`).
 _CLOSED_LOOP_ROWS = (
+    ("feedback", "controller reads (truth: the plant's signals; sensors)"),
     ("pedal_overlap_fraction", "throttle·brake overlap (share of samples) [1]"),
     ("infeasible_time_s", "infeasible time (full throttle, behind the trace) [s]"),
     ("locked_speed_margin_rpm", "least locked engine speed above the gear's floor [rpm]"),
     ("fallbacks", "samples on a fallback"),
+)
+
+#: Rows of the estimator's errors (:class:`~ptctrl.evaluation.estimation.EstimationErrors`)
+#: of the runs on sensors.
+_ESTIMATION_ROWS = (
+    ("grade_rms_error_percent", "road grade RMS error [% grade]"),
+    ("grade_max_error_percent", "road grade max error [% grade]"),
+    ("mass_max_error_percent", "mass max error [%]"),
+    ("mass_final_error_percent", "mass error at the end [%]"),
+    ("speed_rms_error_kmh", "vehicle speed estimate RMS error [km/h]"),
 )
 
 #: A single-sample spike: the input steps by more than this (fraction of full pedal) and
@@ -306,6 +327,40 @@ def _violation_times_text(reports: Mapping[str, DrivabilityReport], most: int = 
     return out
 
 
+def _sensed(runs: Mapping[str, ClosedLoopRunLike]) -> dict[str, SensedRunLike]:
+    """The runs whose controller read sensors (and logged its estimates)."""
+    return {
+        n: r  # type: ignore[misc]
+        for n, r in runs.items()
+        if getattr(r.run, "feedback", "truth") == "sensors"
+    }
+
+
+def add_estimation_section(page: HtmlPage, runs: Mapping[str, SensedRunLike]) -> None:
+    """The estimator's errors per run on sensors (a table) and its estimates against the
+    plant's truth with their ±2σ bands (a figure per run)."""
+    errors = {n: r.estimation_errors() for n, r in runs.items()}
+    page.heading("Estimation on sensors")
+    settle = {e.settle_s for e in errors.values()}
+    page.paragraph(
+        "These controllers read the sensor set ([sensors]: crank-tooth engine speed, "
+        "turbine, output-shaft and wheel speed sensors, pedal positions, each with its rate, "
+        "resolution, noise and delay) behind the road-grade and mass EKF, and were given "
+        "its grade estimate. The errors compare the estimates with the plant's road grade "
+        "and its vehicle mass (over the controller model's: "
+        + ", ".join(f"{n} {r.mass_factor:.3g}" for n, r in runs.items())
+        + "), counted from "
+        + " / ".join(f"{x:g}" for x in sorted(settle))
+        + " s on."
+    )
+    rows = [[label, *[getattr(errors[n], key) for n in runs]] for key, label in _ESTIMATION_ROWS]
+    page.table(["", *runs], rows, quantities="rows")
+    for name, run in runs.items():
+        fig = run.plot_estimates()
+        page.figure(fig, f"{name}: road grade, mass factor and speed, estimate against truth, ±2σ")
+        plt.close(fig)
+
+
 def add_robustness_section(page: HtmlPage, result: RobustnessView) -> None:
     """The robustness study on ``page``: its findings, the run table, the violations by
     kind per controller and its figures."""
@@ -385,6 +440,8 @@ def write_closed_loop_report(
     spikes = {n: _spikes(runs[n]) for n in names}
     constraints = constraints or DrivabilityConstraints.default()
     drivability = {n: check_drivability(runs[n].run, constraints) for n in names}
+    sensed = _sensed(runs)
+    estimation = {n: {"estimation": r.estimation_errors().to_dict()} for n, r in sensed.items()}
     (out_dir / "kpis.json").write_text(
         json.dumps(
             {
@@ -395,6 +452,7 @@ def write_closed_loop_report(
                     "throttle_spike_times_s": [float(x) for x in spikes[n]],
                     "drivability": drivability[n].to_dict(),
                 }
+                | estimation.get(n, {})
                 for n in names
             },
             indent=2,
@@ -458,6 +516,8 @@ def write_closed_loop_report(
     fig = _solve_time_figure(runs)
     page.figure(fig, _histogram_caption(runs))
     plt.close(fig)
+    if sensed:
+        add_estimation_section(page, sensed)
     if robustness is not None:
         add_robustness_section(page, robustness)
     return page.write(out_dir / "index.html")

@@ -73,3 +73,24 @@ def test_closed_loop_report_starts_where_the_trace_moves(tmp_path):
     kpis = json.loads((out / "kpis.json").read_text())["thesis"]
     assert kpis["cycle"] == "udds[250+5s]"
     assert kpis["speed_max_error_kmh"] < 1.0
+
+
+def test_closed_loop_report_on_sensors_shows_the_estimates(tmp_path):
+    """--sensors with a 3 % grade and a 20 % payload the controller is not told about:
+    the report adds the estimator's errors (kpis.json and a table, counted from 30 s) and
+    a figure of the estimates against the truth. Over UDDS 0-40 s the first launch
+    (20 s) separates mass from grade; measured: grade RMS 0.23 %, mass 1.3 % off. Bounds:
+    the issue's acceptance (0.5 % grade RMS, 5 % mass), which a 40 s run already meets."""
+    out = tmp_path / "cl"
+    args = ["report", "closed-loop", "--duration", "40", "--controllers", "production"]
+    feedback = ["--sensors", "--road-grade", "3", "--mass-factor", "1.2"]
+    assert main([*args, *feedback, "--out", str(out)]) == 0
+    html = (out / "index.html").read_text()
+    assert "<h2>Estimation on sensors</h2>" in html
+    assert len(re.findall(r'<img src="data:image/png;base64,', html)) == 3
+    kpis = json.loads((out / "kpis.json").read_text())["production"]
+    assert kpis["feedback"] == "sensors"
+    est = kpis["estimation"]
+    assert est["settle_s"] == 30.0
+    assert est["grade_rms_error_percent"] <= 0.5
+    assert est["mass_max_error_percent"] <= 5.0
