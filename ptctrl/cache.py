@@ -34,10 +34,12 @@ from __future__ import annotations
 
 import atexit
 import hashlib
+import json
 import os
 import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -53,9 +55,12 @@ from ptctrl.progress import check_interrupt, note
 __all__ = [
     "DEFAULT_JIT_FLAGS",
     "DEFAULT_MAX_MB",
+    "BackgroundIntegrator",
     "BackgroundLibrary",
     "CacheInfo",
+    "background_integrator",
     "background_library",
+    "build_integrator_request",
     "cache_dir",
     "cache_info",
     "cached_jit_function",
@@ -283,11 +288,7 @@ def cached_jit_function(
     (function, compile_time_s)
         ``compile_time_s`` is 0 for a cache hit.
     """
-    if tuple(flags) != DEFAULT_JIT_FLAGS:
-        key = hashlib.sha256(f"{key} {' '.join(flags)}".encode()).hexdigest()[:32]
-    folder = cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}-{key}.casadi"
+    path = _jit_path(name, key, flags)
     if path.is_file():
         loaded = _load_embedded(path)
         if loaded is not None:
@@ -295,29 +296,50 @@ def cached_jit_function(
         path.unlink(missing_ok=True)  # stale or truncated: rebuild
     t0 = time.perf_counter()
     _announce(name)
-    with tempfile.TemporaryDirectory(dir=folder) as tmp:
-        # marks a folder in use (see _remove_extracted)
-        (Path(tmp) / _BUILDING).touch()
-        opts = jit_options(tmp, name, tuple(flags))
-        wrapper = _compiler_wrapper(Path(tmp))
-        opts["jit_options"].update(compiler=str(wrapper), linker=str(wrapper))
-        # CasADi writes the generated C into the working directory: work in the temp folder
-        cwd = os.getcwd()
-        os.chdir(tmp)
-        try:
-            compiled = build(opts)
-        except RuntimeError:
-            # Ctrl-C killed the compiler (CasADi's system() call ignores it meanwhile)
-            if wrapper.with_suffix(".running").exists():
-                raise KeyboardInterrupt from None
-            raise
-        finally:
-            os.chdir(cwd)
-        staging = Path(tmp) / path.name
-        compiled.save(str(staging))
-        staging.replace(path)  # atomic: parallel runs never read a half-written file
+    with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
+        compiled = _jit_build(name, build, flags, Path(tmp), path)
     enforce_size_bound(keep=path)
     return compiled, time.perf_counter() - t0
+
+
+def _jit_path(name: str, key: str, flags: tuple[str, ...]) -> Path:
+    """Where :func:`cached_jit_function` keeps ``name`` under ``key`` (folder created)."""
+    if tuple(flags) != DEFAULT_JIT_FLAGS:
+        key = hashlib.sha256(f"{key} {' '.join(flags)}".encode()).hexdigest()[:32]
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / f"{name}-{key}.casadi"
+
+
+def _jit_build(
+    name: str,
+    build: Callable[[dict[str, Any]], ca.Function],
+    flags: tuple[str, ...],
+    tmp: Path,
+    path: Path,
+) -> ca.Function:
+    """``build(jit_options)`` in the build folder ``tmp``, saved to ``path`` atomically."""
+    # marks a folder in use (see _remove_extracted)
+    (tmp / _BUILDING).touch()
+    opts = jit_options(str(tmp), name, tuple(flags))
+    wrapper = _compiler_wrapper(tmp)
+    opts["jit_options"].update(compiler=str(wrapper), linker=str(wrapper))
+    # CasADi writes the generated C into the working directory: work in the temp folder
+    cwd = os.getcwd()
+    os.chdir(tmp)
+    try:
+        compiled = build(opts)
+    except RuntimeError:
+        # Ctrl-C killed the compiler (CasADi's system() call ignores it meanwhile)
+        if wrapper.with_suffix(".running").exists():
+            raise KeyboardInterrupt from None
+        raise
+    finally:
+        os.chdir(cwd)
+    staging = tmp / path.name
+    compiled.save(str(staging))
+    staging.replace(path)  # atomic: parallel runs never read a half-written file
+    return compiled
 
 
 def _load_embedded(path: Path) -> ca.Function | None:
@@ -416,22 +438,32 @@ def jit_integrator(
     (integrator, compile_time_s)
         ``compile_time_s`` is 0 for a cache hit.
     """
-    fn = ca.Function(
+    key = _integrator_key(_dae_function(dae), solver, opts)
+    return cached_jit_function(name, key, _integrator_builder(name, solver, dae, opts), flags)
+
+
+def _dae_function(dae: dict[str, ca.SX]) -> ca.Function:
+    """The DAE ``(x, z, p) -> (ode, alg, quad)`` as one function (hashed, serialised)."""
+    return ca.Function(
         "dae",
         [dae["x"], dae["z"], dae["p"]],
         [dae["ode"], dae["alg"], dae.get("quad", ca.SX(0, 1))],
     )
+
+
+def _integrator_key(fn: ca.Function, solver: str, opts: dict[str, Any]) -> str:
     h = hashlib.sha256()
     h.update(fn.serialize().encode())
     h.update(repr(sorted(opts.items())).encode())
     h.update(solver.encode())
     h.update(ca.__version__.encode())
-    return cached_jit_function(
-        name,
-        h.hexdigest()[:32],
-        lambda jit: ca.integrator(name, solver, dae, 0.0, 1.0, {**opts, **jit}),
-        flags,
-    )
+    return h.hexdigest()[:32]
+
+
+def _integrator_builder(
+    name: str, solver: str, dae: dict[str, ca.SX], opts: dict[str, Any]
+) -> Callable[[dict[str, Any]], ca.Function]:
+    return lambda jit: ca.integrator(name, solver, dae, 0.0, 1.0, {**opts, **jit})
 
 
 def jit_function(
@@ -624,6 +656,110 @@ class BackgroundLibrary:
             if self._tmp is not None:
                 shutil.rmtree(self._tmp, ignore_errors=True)
             self._done = self.function
+
+
+class BackgroundIntegrator(BackgroundLibrary):
+    """A CVODES/IDAS integrator JIT-compiled by a worker process while the caller goes on.
+
+    Made by :func:`background_integrator`. The worker (this interpreter, started on
+    :func:`build_integrator_request`) builds exactly what :func:`jit_integrator` would and
+    stores it in the cache under the same key, so the result, and every later run's load,
+    is the integrator the foreground compile gives. It waits in the same queue as
+    :class:`BackgroundLibrary` (one compiler at a time); until it is ready,
+    :meth:`result` gives ``None`` and the caller keeps its virtual-machine integrator
+    (``fallback``), which computes the same numbers.
+    """
+
+    def __init__(
+        self,
+        fallback: ca.Function,
+        request: dict[str, Any],
+        path: Path,
+        flags: tuple[str, ...],
+    ) -> None:
+        super().__init__(fallback, path.stem, path, flags)
+        self.request = request
+
+    def _start(self) -> None:
+        self._tmp = Path(tempfile.mkdtemp(dir=self.lib.parent))
+        (self._tmp / _BUILDING).touch()
+        request = self._tmp / "request.json"
+        request.write_text(
+            json.dumps({**self.request, "flags": list(self.flags), "path": str(self.lib)})
+        )
+        n_queued = len(_WAITING)
+        _announce(
+            f"{self.request['name']} (integrator) in the background"
+            + (f", {n_queued} more queued" if n_queued else "")
+        )
+        code = "import sys; from ptctrl.cache import build_integrator_request as b; b(sys.argv[1])"
+        self._proc = subprocess.Popen(
+            [sys.executable, "-c", code, str(request)],
+            cwd=self._tmp,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        _RUNNING.append(self)
+
+    def _finish(self, ok: bool) -> None:
+        assert self._tmp is not None
+        if self in _RUNNING:
+            _RUNNING.remove(self)
+        shutil.rmtree(self._tmp, ignore_errors=True)
+        loaded = _load_embedded(self.lib) if ok and self.lib.is_file() else None
+        if loaded is not None:
+            enforce_size_bound(keep=self.lib)
+        self._done = self.function if loaded is None else loaded
+        _start_waiting()
+
+
+def background_integrator(
+    fallback: ca.Function,
+    name: str,
+    solver: str,
+    dae: dict[str, ca.SX],
+    opts: dict[str, Any],
+    flags: tuple[str, ...] = DEFAULT_JIT_FLAGS,
+) -> BackgroundLibrary:
+    """:func:`jit_integrator` without waiting: the integrator from the cache at once, or
+    compiled by a worker process in the background (:class:`BackgroundIntegrator`).
+
+    Parameters
+    ----------
+    fallback
+        The integrator the caller uses meanwhile (the same DAE and options, not compiled);
+        the result if compiling fails, and at once without a C compiler.
+    name, solver, dae, opts, flags
+        As for :func:`jit_integrator`. ``opts`` must be JSON data (numbers, strings,
+        booleans and lists of them): the worker receives them as such.
+    """
+    fn = _dae_function(dae)
+    path = _jit_path(name, _integrator_key(fn, solver, opts), flags)
+    request = {"name": name, "solver": solver, "opts": opts, "dae": fn.serialize()}
+    handle = BackgroundIntegrator(fallback, request, path, tuple(flags))
+    if not compiler_available():
+        handle._done = fallback
+    elif path.is_file() and (loaded := _load_embedded(path)) is not None:
+        handle._done = loaded
+    else:
+        _WAITING.append(handle)
+        _start_waiting()
+    return handle
+
+
+def build_integrator_request(request_file: str) -> None:
+    """The background worker of :class:`BackgroundIntegrator`: build the integrator a
+    ``request.json`` describes in the request's folder and save it to its cache path."""
+    req = json.loads(Path(request_file).read_text())
+    fn = ca.Function.deserialize(req["dae"])
+    x, z, p = (fn.sx_in(i) for i in range(3))
+    ode, alg, quad = fn.call([x, z, p])
+    dae = {"x": x, "z": z, "p": p, "ode": ode, "alg": alg}
+    if quad.numel():
+        dae["quad"] = quad
+    build = _integrator_builder(req["name"], req["solver"], dae, req["opts"])
+    folder, path = Path(request_file).parent, Path(req["path"])
+    _jit_build(req["name"], build, tuple(req["flags"]), folder, path)
 
 
 def _start_waiting(force: BackgroundLibrary | None = None) -> None:

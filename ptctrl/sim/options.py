@@ -72,11 +72,13 @@ class SolverOptions:
         mean-value plant: ``-O1`` compiles in two thirds of the time of ``-O2`` and runs
         as fast; ``-O0`` in a fifth, 40 % slower).
     jit_background
-        With ``jit``: the SX functions of a mode (the ROS2 substep, the guard observation)
-        are compiled by a compiler process in the background, one at a time, while the
+        With ``jit``: a mode's functions (the ROS2 substep or the CVODES/IDAS integrator,
+        the guard observation) are compiled in the background, one at a time, while the
         simulation goes on with the virtual machine's (same numbers); each is swapped in
-        when ready and kept in the cache as a shared library. CVODES/IDAS integrators
-        still compile in the foreground.
+        when ready and kept in the cache (the SX functions as shared libraries, the
+        integrator as :func:`~ptctrl.cache.jit_integrator` keeps it, built by a worker
+        process), so a later run loads them at once. On a machine with a second core the
+        compiles cost no wall time.
     """
 
     rtol: float = 1e-8

@@ -22,6 +22,7 @@ import numpy as np
 from ptctrl.buffered import BufferedFunction
 from ptctrl.cache import (
     BackgroundLibrary,
+    background_integrator,
     background_library,
     compiler_available,
     jit_function,
@@ -73,6 +74,8 @@ class _ModeTools:
             if what == "substep":
                 self.substep = fn
                 self.cache = {k: v for k, v in self.cache.items() if not _is_chain(k)}
+            elif what == "step":
+                self.step = _integrator_buffer(fn)
             else:
                 self.observe = BufferedFunction(fn)
 
@@ -282,9 +285,12 @@ class Simulator:
                     tools.substep, flags, prepare=merge_common
                 )
             tools.background["observe"] = background_library(tools.observe.function, flags)
+            if tools.step is not None:
+                tools.background["step"] = background_integrator(
+                    tools.step.function, "sim", solver, scaled, opts, flags
+                )
             tools.poll_background()
-            if tools.step is None:
-                return
+            return
         if tools.step is not None:
             integrator, dt = jit_integrator("sim", solver, scaled, opts, flags)
             tools.step, seconds = _integrator_buffer(integrator), seconds + dt

@@ -47,6 +47,38 @@ def test_a_warm_load_gives_the_same_function_and_leaves_only_the_entries(folder:
     assert np.array_equal(np.array(xf), np.array(built[1][0](x0=args[0], p=args[1])["xf"]))
 
 
+def test_a_background_integrator_is_the_foreground_one(folder: Path) -> None:
+    """background_integrator: the VM integrator until the worker is done, then the
+    integrator jit_integrator builds, under its key: a later foreground call loads it
+    (compiles nothing, adds no entry), and both give the same numbers bit for bit."""
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p")
+    q = ca.sumsqr(x) * p
+    dae = {"x": x, "z": ca.SX(0, 1), "p": p, "ode": -p * ca.sin(x), "alg": ca.SX(0, 1)}
+    dae["quad"] = q
+    opts = {"abstol": 1e-10, "reltol": 1e-8}
+    vm = ca.integrator("h3_bg_int", "cvodes", dae, 0.0, 1.0, opts)
+    handle = cache.background_integrator(vm, "h3_bg_int", "cvodes", dae, opts)
+    compiled = handle.wait()
+    assert compiled is not vm
+    entries = _entries(folder)
+    assert len(entries) == 1
+    assert entries[0].startswith("h3_bg_int-")
+    assert entries[0].endswith(".casadi")
+    fg, seconds = cache.jit_integrator("h3_bg_int", "cvodes", dae, opts)
+    assert seconds == 0.0  # a cache hit: the background built the foreground's entry
+    assert _entries(folder) == entries
+    args = {"x0": np.array([0.3, -1.2]), "p": 2.0}
+    ref = vm(**args)
+    for fn in (compiled, fg):
+        out = fn(**args)
+        assert np.array_equal(np.array(out["xf"]), np.array(ref["xf"]))
+        assert np.array_equal(np.array(out["qf"]), np.array(ref["qf"]))
+    # a second background request is served from the cache at once
+    again = cache.background_integrator(vm, "h3_bg_int", "cvodes", dae, opts)
+    assert again.result() is not None
+    assert _entries(folder) == entries
+
+
 def test_a_shared_library_is_built_once(folder: Path) -> None:
     x = ca.SX.sym("x", 3)
     fn = ca.Function("h3_cache_lib", [x], [ca.exp(x) - x])

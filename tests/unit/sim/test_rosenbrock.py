@@ -2,8 +2,9 @@
 
 Accuracy is pinned against a tight-tolerance CVODES run of the mean-value powertrain
 (``data/mvem_wltc120_tight.json``); the deferred compile against the cache folder: only
-modes that took ``jit_after_steps`` steps are compiled, with the same numbers, and a
-second run writes nothing.
+modes that took ``jit_after_steps`` steps are compiled (in the foreground or by the
+background compiler, ROS2 substeps and CVODES integrators alike), with the same numbers,
+and a second run writes nothing.
 """
 
 from __future__ import annotations
@@ -77,12 +78,14 @@ def _listing(folder: Path) -> dict[str, tuple[int, int]]:
 
 @pytest.mark.skipif(not cache.compiler_available(), reason="no C compiler")
 @pytest.mark.parametrize("background", [False, True], ids=["foreground", "background"])
+@pytest.mark.parametrize("method", ["rosenbrock", "bdf"])
 def test_only_modes_that_earned_it_are_compiled_with_the_same_numbers(
-    background: bool, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    method: str, background: bool, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setenv("PTCTRL_CACHE_DIR", str(tmp_path))
+    cache.clear_cache()  # and forget the libraries an earlier case loaded from its folder
     plant = build_powertrain()  # its own step counts
-    vm = ROS2
+    vm = ROS2 if method == "rosenbrock" else solver_defaults("mvem")
     plain = _kpis(plant, vm, duration=20.0)
     steps = sorted(t.steps for t in plant.solver_cache(("simulator", vm)).values())
     assert len(steps) >= 3  # several modes,
@@ -93,8 +96,17 @@ def test_only_modes_that_earned_it_are_compiled_with_the_same_numbers(
     first = _kpis(plant, jit, duration=20.0)
     cache.finish_background()
     entries = sorted(p.suffix for p in tmp_path.iterdir() if p.is_file())
-    # the busiest mode only: its ROS2 substep and its guard observation
-    assert entries == ([".so", ".so"] if background else [".casadi", ".casadi"])
+    # the busiest mode only: its ROS2 substep or CVODES integrator, its guard observation;
+    # in the background the SX functions as shared libraries, the integrator as the
+    # foreground keeps it
+    expected = {
+        ("rosenbrock", False): [".casadi", ".casadi"],
+        ("rosenbrock", True): [".so", ".so"],
+        ("bdf", False): [".casadi", ".casadi"],
+        ("bdf", True): [".casadi", ".so"],
+    }
+    assert entries == expected[method, background]
+    assert not [p for p in tmp_path.iterdir() if p.is_dir()]  # no build folder left
     for a, b in ((first.fuel_g, plain.fuel_g), (first.jerk_rms_m_s3, plain.jerk_rms_m_s3)):
         assert a == pytest.approx(b, rel=1e-12, abs=0.0)
     before = _listing(tmp_path)
