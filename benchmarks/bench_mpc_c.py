@@ -8,10 +8,13 @@ builds the C
 (each step timed best of 3, wall, ``CLOCK_MONOTONIC``; and the whole replay's CPU time
 per step), and times in the same run:
 
-- the Python step (:class:`ptctrl.export.mpc_c.RtiStep`: the generated function in
-  CasADi's VM, the identical interior-point QP in NumPy), wall and CPU
-  (``time.process_time``);
-- ``rti-hpipm``'s step (the closed loop's default; compiled CasADi + HPIPM), wall and CPU.
+- the Python step (:class:`ptctrl.export.mpc_c.RtiStep`: the generated function compiled
+  by CasADi's JIT, the identical interior-point QP in NumPy), wall and CPU
+  (``time.process_time``); the same with the function in CasADi's virtual machine
+  (``jit=False``) on every 10th record;
+- ``rti-hpipm``'s step (the closed loop's default; compiled CasADi + HPIPM), wall and CPU;
+- the C QP solver alone (``ptctrl_qp.c``, ``-O2``) on the same steps' QPs (each best of
+  3), so the C step's time splits into QP and generated linearisation/condensing.
 
 Figures: C p50/p99 wall, C mean CPU per step, static memory, Python p50/p99 wall and CPU,
 the ratios Python/C and rti-hpipm/C (p50 and p99 wall), the largest relative difference
@@ -30,12 +33,13 @@ import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from run import Figure
 
 
-def _record(start: float, duration: float) -> tuple[list, object]:
+def _record(start: float, duration: float) -> tuple[list, Any]:
     import ptctrl.evaluation.runner as runner
     from ptctrl.cycles import load_cycle
 
@@ -43,8 +47,8 @@ def _record(start: float, duration: float) -> tuple[list, object]:
     made: dict = {}
     make = runner.make_controller
 
-    def recording(name, ctx):  # type: ignore[no-untyped-def]
-        ctrl = make(name, ctx)
+    def recording(name, ctx):
+        ctrl: Any = make(name, ctx)
         ctrl.receding_horizon.observers.append(
             lambda v, w0, p, lam: records.append((v, w0.copy(), p.copy(), lam))
         )
@@ -59,8 +63,55 @@ def _record(start: float, duration: float) -> tuple[list, object]:
     return records, made["ctrl"].receding_horizon
 
 
+_QP_TIMER = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "ptctrl_qp.h"
+/* one QP per line: n m H[n*n] g[n] A[m*n] lba[m] uba[m] lbx[n] ubx[n] (column-major);
+ * prints per QP: iterations, best-of-3 wall time [us] */
+#define NMAX 128
+#define MMAX 160
+static double H[NMAX * NMAX], g[NMAX], A[MMAX * NMAX], lba[MMAX], uba[MMAX], lbx[NMAX],
+    ubx[NMAX], x[NMAX], la[MMAX], lx[NMAX];
+static double work[PTCTRL_QP_WORK_DOUBLES(NMAX, MMAX)];
+static int iwork[PTCTRL_QP_WORK_INTS(NMAX, MMAX)];
+static int rd(double* v, int k) {
+  for (int i = 0; i < k; ++i) if (scanf("%lf", &v[i]) != 1) return 0;
+  return 1;
+}
+int main(void) {
+  int n, m, it = 0;
+  while (scanf("%d %d", &n, &m) == 2 && n <= NMAX && m <= MMAX) {
+    if (!(rd(H, n * n) && rd(g, n) && rd(A, m * n) && rd(lba, m) && rd(uba, m) &&
+          rd(lbx, n) && rd(ubx, n))) return 2;
+    double best = 1e300;
+    for (int r = 0; r < 3; ++r) {
+      struct timespec t0, t1;
+      clock_gettime(CLOCK_MONOTONIC, &t0);
+      ptctrl_qp_solve(n, m, H, g, A, lba, uba, lbx, ubx, x, la, lx, &it, work, iwork);
+      clock_gettime(CLOCK_MONOTONIC, &t1);
+      double us = 1e6 * (t1.tv_sec - t0.tv_sec) + 1e-3 * (t1.tv_nsec - t0.tv_nsec);
+      if (us < best) best = us;
+    }
+    printf("%d %.3f\n", it, best);
+  }
+  return 0;
+}
+"""
+
+
+def _qp_line(f: object, X0: np.ndarray, P: np.ndarray, w0: np.ndarray) -> str:
+    """The step's QP (the function's first 7 outputs) as one line of _QP_TIMER's input."""
+    out = f(X0, P.T, w0)  # type: ignore[operator]
+    H, g, A, lba, uba, lbx, ubx = (np.array(o) for o in out[:7])
+    parts = [H.ravel(order="F"), g, A.ravel(order="F"), lba, uba, lbx, ubx]
+    text = " ".join(" ".join(repr(float(v)) for v in np.ravel(p)) for p in parts)
+    return f"{g.size} {A.shape[0]} {text}"
+
+
 def measure(start: float = 30.0, duration: float = 140.0) -> Iterator[Figure]:
-    from ptctrl.export.mpc_c import RtiStep, build_exported, export_mpc
+    from ptctrl.export.mpc_c import RtiStep, build_exported, export_mpc, write_qp_solver
 
     records, rh = _record(start, duration)
     with tempfile.TemporaryDirectory() as tmp:
@@ -68,8 +119,10 @@ def measure(start: float = 30.0, duration: float = 140.0) -> Iterator[Figure]:
         exp = export_mpc(out / "mpc")
         exe = build_exported(exp.directory)
         steps = {v: RtiStep(rh.variant(v).tr) for v in {r[0] for r in records}}
+        vm_steps = {v: RtiStep(rh.variant(v).tr, jit=False) for v in steps}
         lines, py, wall, cpu, h_wall, h_cpu, dw, its = [], [], [], [], [], [], [], []
-        for v, w0, p, lam in records:
+        vm_wall, qp_lines = [], []
+        for i, (v, w0, p, lam) in enumerate(records):
             var = rh.variant(v)
             tr = var.tr
             P = np.asarray(tr.stage_parameters(p), float)
@@ -84,6 +137,11 @@ def measure(start: float = 30.0, duration: float = 140.0) -> Iterator[Figure]:
             cpu.append(time.process_time() - c0)
             its.append(steps[v].last.iterations)  # type: ignore[union-attr]
             py.append(np.concatenate(o))
+            qp_lines.append(_qp_line(steps[v].function, p[: tr.nX], P, w0))
+            if i % 10 == 0:
+                t0 = time.perf_counter()
+                vm_steps[v].step(p[: tr.nX], P, w0)
+                vm_wall.append(time.perf_counter() - t0)
             t0, c0 = time.perf_counter(), time.process_time()
             ref = var.solver.solve(w0, p, lam)
             h_wall.append(time.perf_counter() - t0)
@@ -96,6 +154,21 @@ def measure(start: float = 30.0, duration: float = 140.0) -> Iterator[Figure]:
             text=True,
         )
         c_out = (out / "out.txt").read_text().splitlines()
+        qp_dir = out / "qp"
+        qp_dir.mkdir()
+        write_qp_solver(qp_dir)
+        (qp_dir / "main.c").write_text(_QP_TIMER)
+        subprocess.run(
+            ["cc", "-O2", "main.c", "ptctrl_qp.c", "-lm", "-o", "qp"], cwd=qp_dir, check=True
+        )
+        qp_proc = subprocess.run(
+            [str(qp_dir / "qp")],
+            input="\n".join(qp_lines) + "\n",
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        qp_us = np.array([float(ln.split()[1]) for ln in qp_proc.stdout.splitlines()])
     err = proc.stderr.splitlines()
     figures = dict(ln.split()[:2] for ln in err if ln.startswith(("step_", "static", "user ")))
     failed = sum("returned" in ln for ln in err)
@@ -119,11 +192,18 @@ def measure(start: float = 30.0, duration: float = 140.0) -> Iterator[Figure]:
     yield Figure("python_step_p99_wall", p99, "ms")
     yield Figure("python_step_p50_cpu", float(np.percentile(cpu, 50)) * 1e3, "ms")
     yield Figure("python_step_p99_cpu", float(np.percentile(cpu, 99)) * 1e3, "ms")
+    yield Figure("python_vm_step_p50_wall", float(np.percentile(vm_wall, 50)) * 1e3, "ms")
+    yield Figure("c_qp_alone_p50_wall", float(np.percentile(qp_us, 50)) / 1e3, "ms")
+    yield Figure("c_qp_alone_p99_wall", float(np.percentile(qp_us, 99)) / 1e3, "ms")
+    yield Figure("c_qp_alone_mean_wall", float(np.mean(qp_us)) / 1e3, "ms")
     yield Figure("rti_hpipm_step_p50_wall", h50, "ms")
     yield Figure("rti_hpipm_step_p99_wall", h99, "ms")
     yield Figure("rti_hpipm_step_p50_cpu", float(np.percentile(h_cpu, 50)) * 1e3, "ms")
     yield Figure("ratio_python_over_c_p50_wall", p50 / c50, "x")
     yield Figure("ratio_python_over_c_p99_wall", p99 / c99, "x")
+    yield Figure(
+        "ratio_python_vm_over_c_p50_wall", float(np.percentile(vm_wall, 50)) * 1e3 / c50, "x"
+    )
     yield Figure("ratio_rti_hpipm_over_c_p50_wall", h50 / c50, "x")
     yield Figure("c_vs_python_max_rel_diff", worst, "(abs floor 1e-6)")
     yield Figure("vs_rti_hpipm_max_abs_dw", max(dw), "(scaled iterate)")

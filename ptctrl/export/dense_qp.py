@@ -32,12 +32,17 @@ INF = 1e20
 #: Iteration cap (the C returns nonzero when it is reached unconverged).
 MAX_ITER = 50
 #: Convergence, relative to the gradient's scale ``G = max(max |g|, TOL)``: max |dual
-#: residual| at most ``TOL · G``, max |primal residual| at most
+#: residual| at most ``TOL · max(G, D)`` with ``D`` the size of the terms it sums
+#: (``max_j (|H||x| + |C|ᵀ|λ| + |g|)_j``, its rounding floor), max |primal residual| at most
 #: ``TOL · (1 + max |finite bound|)``, mean complementarity ``sᵀz / n_c`` at most
 #: ``TOL_MU · G``. Relative to ``G`` because the MPC's QP can be ill-conditioned (smallest
 #: curvature 1e-10 of the largest) with a small gradient, where absolute tolerances left
 #: the step 2.6e-3 off rti-hpipm's; the complementarity is the tight one (weakly active
 #: rows carry tiny multipliers, and a row's distance ``s ≈ μ / z`` limits the accuracy).
+#: ``D`` keeps the dual test achievable: on steps with a tiny gradient (``max |g|`` ~1e-8,
+#: curvature down to 1e-14 of the largest) ``TOL · G`` was below the rounding of the
+#: residual, and the iterates wandered along a flat direction until :data:`MAX_ITER`
+#: (5 of 1034 recorded UDDS steps; with ``D`` all converge, in at most 23 iterations).
 TOL = 1e-12
 #: Convergence: mean complementarity, relative to ``G`` (see :data:`TOL`).
 TOL_MU = 1e-13
@@ -166,9 +171,17 @@ def solve_dense_qp(
         err_p = max(
             float(np.max(np.abs(rp_l), initial=0.0)), float(np.max(np.abs(rp_u), initial=0.0))
         )
-        # the dual residual relative to its terms' size too (its rounding floor)
-        size_d = max(
-            float(np.max(np.abs(Hx), initial=0.0)), float(np.max(np.abs(Clam), initial=0.0))
+        # the dual residual relative to its rounding floor too: the size of the terms it
+        # sums, per entry |H||x| + |C|ᵀ|z_l − z_u| + |g| (its computed value is exact
+        # only to about n·eps of that; max |Hx| alone is smaller where the terms cancel,
+        # and on a step with a tiny gradient left the tolerance below rounding, so the
+        # iterates wandered in a flat direction until the cap)
+        lam_abs = np.abs(z_l - z_u)
+        size_d = float(
+            np.max(
+                np.abs(H) @ np.abs(x) + np.abs(A).T @ lam_abs[:m] + lam_abs[m:] + np.abs(g),
+                initial=0.0,
+            )
         )
         if err_d <= max(tol_d, tol * size_d) and err_p <= tol_p and mu <= tol_c:
             converged = True
@@ -176,7 +189,9 @@ def solve_dense_qp(
         if it == max_iter:
             break
         W = z_l / s_l + z_u / s_u
-        K = H + (A.T * W[:m]) @ A + np.diag(W[m:])
+        # einsum, not a matrix product: BLAS's threaded GEMM on this small product stalled
+        # for milliseconds on a loaded 2-core machine (threads waiting for each other)
+        K = H + np.einsum("ki,kj->ij", W[:m, None] * A, A) + np.diag(W[m:])
         Lc = np.linalg.cholesky(K)
 
         it_state = _Iterate(A, Lc, rd, rp_l, rp_u, s_l, s_u, z_l, z_u, has_lo, has_hi)

@@ -46,6 +46,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ptctrl.cache import shared_library_function
 from ptctrl.errors import PtctrlError
 from ptctrl.export import dense_qp
 from ptctrl.mpc.problem import MpcProblem
@@ -211,21 +212,30 @@ def path_multipliers(tr: Transcription, lam: np.ndarray) -> np.ndarray:
 
 @dataclass
 class RtiStep:
-    """The exported step in Python: :func:`rti_qp_function` in CasADi's virtual machine,
-    the QP by :func:`~ptctrl.export.dense_qp.solve_dense_qp` (the C solver's algorithm).
+    """The exported step in Python: :func:`rti_qp_function` evaluated by CasADi, the QP by
+    :func:`~ptctrl.export.dense_qp.solve_dense_qp` (the C solver's algorithm).
 
     ``step(X0_scaled, P (N+1, nP), w0, lam0) -> (pedals, w, lam)``; the arrays are the
     C step's inputs and outputs, number for number. ``lam0`` is accepted for the C
     interface's sake and not used (the interior-point QP starts cold). After a step,
     :attr:`last` holds the QP's result (iterations, convergence).
+
+    With ``jit`` (default, as :class:`ptctrl.mpc.solvers.RtiSolver`) the function is
+    CasADi's generated C compiled once into the cache
+    (:func:`ptctrl.cache.shared_library_function`, ``-O1``; about 10 s per variant, then
+    loaded), otherwise it runs in CasADi's virtual machine (the same numbers to rounding;
+    measured 20 ms against 10 ms per step). Either way the C export is checked against
+    another QP solver's arithmetic and its own build of the generated code.
     """
 
     tr: Transcription
+    jit: bool = True
     function: ca.Function = field(init=False, repr=False)
     last: dense_qp.DenseQpResult | None = field(init=False, default=None, repr=False)
 
     def __post_init__(self) -> None:
-        self.function = rti_qp_function(self.tr)
+        f = rti_qp_function(self.tr)
+        self.function = shared_library_function(f) if self.jit else f
 
     def step(
         self, X0: np.ndarray, P: np.ndarray, w0: np.ndarray, lam0: np.ndarray | None = None

@@ -10,8 +10,9 @@
  * by Cholesky and solved twice. One step length for primal and dual, fraction to the
  * boundary PTCTRL_QP_TAU, cold start (x = 0, s = max(residual, 1), z = 1), at most
  * PTCTRL_QP_MAX_ITER iterations, converged when, with G = max(max|g|, PTCTRL_QP_TOL),
- * the largest dual residual is <= PTCTRL_QP_TOL G, the largest primal one
- * <= PTCTRL_QP_TOL (1 + max|finite bound|) and the mean complementarity
+ * the largest dual residual is <= PTCTRL_QP_TOL max(G, D) (D = max_j (|H||x| +
+ * |C|'|lam| + |g|)_j, the size of the terms it sums: its rounding floor), the largest
+ * primal one <= PTCTRL_QP_TOL (1 + max|finite bound|) and the mean complementarity
  * <= PTCTRL_QP_TOL_MU G.
  *
  * The algorithm is that of ptctrl/export/dense_qp.py (the Python reference the exported
@@ -43,13 +44,16 @@ static void mul_C(int n, int m, const double* Ar, const int* rnz, const int* rco
 }
 
 static void mul_Ct(int n, int m, const double* Ar, const int* rnz, const int* rcol,
-                   const double* y, double* out) {
-  /* out = A' y[:m] + y[m:] */
+                   const double* y, double* out, int absolute) {
+  /* out = A' y[:m] + y[m:], or |A|' y[:m] + y[m:] when absolute */
   for (int j = 0; j < n; ++j) out[j] = y[m + j];
   for (int i = 0; i < m; ++i) {
     const double* a = Ar + (long)i * n;
     const int* c = rcol + (long)i * n;
-    for (int k = 0; k < rnz[i]; ++k) out[c[k]] += a[k] * y[i];
+    if (absolute)
+      for (int k = 0; k < rnz[i]; ++k) out[c[k]] += fabs(a[k]) * y[i];
+    else
+      for (int k = 0; k < rnz[i]; ++k) out[c[k]] += a[k] * y[i];
   }
 }
 
@@ -112,7 +116,7 @@ static void direction(const qp_ctx* c, const double* rc_l, const double* rc_u, d
   for (int i = 0; i < M; ++i)
     c->q[i] = (rc_l[i] + c->z_l[i] * c->rp_l[i]) / c->s_l[i] -
               (rc_u[i] + c->z_u[i] * c->rp_u[i]) / c->s_u[i];
-  mul_Ct(n, m, c->Ar, c->rnz, c->rcol, c->q, c->rhs);
+  mul_Ct(n, m, c->Ar, c->rnz, c->rcol, c->q, c->rhs, 0);
   for (int j = 0; j < n; ++j) c->dx[j] = -c->rd[j] - c->rhs[j];
   chol_solve(n, c->K, c->cnz, c->cidx, c->dx);
   mul_C(n, m, c->Ar, c->rnz, c->rcol, c->dx, c->dv);
@@ -199,14 +203,25 @@ int ptctrl_qp_solve(int n, int m, const double* H, const double* g, const double
   int converged = 0, it;
   for (it = 0; it <= PTCTRL_QP_MAX_ITER; ++it) {
     mul_C(n, m, Ar, rnz, rcol, x, v);
-    for (int i = 0; i < M; ++i) W[i] = z_l[i] - z_u[i];
-    mul_Ct(n, m, Ar, rnz, rcol, W, rd);
-    double size_d = 0.0; /* the dual residual's terms' size (its rounding floor) */
+    for (int i = 0; i < M; ++i) {
+      W[i] = z_l[i] - z_u[i];
+      q[i] = fabs(W[i]);
+    }
+    mul_Ct(n, m, Ar, rnz, rcol, W, rd, 0);
+    mul_Ct(n, m, Ar, rnz, rcol, q, rhs, 1);
+    /* the dual residual's rounding floor: the size of the terms it sums, per entry
+     * |H||x| + |C|'|z_l - z_u| + |g| (max|Hx| alone is smaller where they cancel, and
+     * left the tolerance below rounding on steps with a tiny gradient) */
+    double size_d = 0.0;
     for (int j = 0; j < n; ++j) { /* H is symmetric: row j = column j */
-      double hx = 0.0;
+      double hx = 0.0, habs = 0.0;
       const double* Hj = H + (long)j * n;
-      for (int k = 0; k < n; ++k) hx += Hj[k] * x[k];
-      size_d = fmax(size_d, fmax(fabs(hx), fabs(rd[j])));
+      for (int k = 0; k < n; ++k) {
+        double t = Hj[k] * x[k];
+        hx += t;
+        habs += fabs(t);
+      }
+      size_d = fmax(size_d, habs + rhs[j] + fabs(g[j]));
       rd[j] = hx + g[j] - rd[j];
     }
     double mu = 0.0, err_p = 0.0, err_d = 0.0;

@@ -10,6 +10,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -134,7 +135,7 @@ def test_c_qp_solver_is_the_python_algorithm(tmp_path: Path):
         assert np.max(np.abs(c - py)) <= 1e-9
 
 
-def _record(start: float, duration: float) -> tuple[list, object]:
+def _record(start: float, duration: float) -> tuple[list, Any]:
     """(variant, w0, p, lam) of every throttle-MPC solve of a closed loop on UDDS."""
     import ptctrl.evaluation.runner as runner
     from ptctrl.cycles import load_cycle
@@ -144,7 +145,7 @@ def _record(start: float, duration: float) -> tuple[list, object]:
     make = runner.make_controller
 
     def recording(name, ctx):
-        ctrl = make(name, ctx)
+        ctrl: Any = make(name, ctx)
         ctrl.receding_horizon.observers.append(
             lambda v, w0, p, lam: records.append((v, w0.copy(), p.copy(), lam))
         )
@@ -156,24 +157,25 @@ def _record(start: float, duration: float) -> tuple[list, object]:
         runner.run_closed_loop("throttle-mpc", load_cycle("udds"), start=start, duration=duration)
     finally:
         runner.make_controller = make
-    return records, made["ctrl"].receding_horizon  # type: ignore[attr-defined]
+    return records, made["ctrl"].receding_horizon
 
 
 @pytest.mark.slow
 def test_exported_step_is_the_rti_step_of_rti_hpipm():
     """The step (condensed QP, interior point) against rti-hpipm's sparse RTI step on
     states recorded from a closed loop (UDDS from 30 s, 2 s): the same QP, so the same
-    new iterate to the two solvers' tolerances. Measured: 2.4e-6 on the scaled iterate
-    over 103 steps (O(1) entries; HPIPM stops at its own tolerance); bound 1e-5.
-    Slow: 42 s on the shared machine (the Python step is ~150 ms)."""
+    new iterate to the two solvers' tolerances. Measured: 7.9e-7 on the scaled iterate
+    over 23 steps (O(1) entries; HPIPM stops at its own tolerance); bound 1e-5.
+    Slow: about 6 s (recording the closed loop, compiling the step's function once)."""
     records, rh = _record(30.0, 2.0)
     assert len(records) >= 15
-    steps: dict[str, RtiStep] = {}
+    # one step per variant (built once: building one generates and compiles its function)
+    steps = {v: RtiStep(rh.variant(v).tr) for v in {r[0] for r in records}}
     worst = 0.0
     for v, w0, p, lam in records:
-        var = rh.variant(v)  # type: ignore[attr-defined]
+        var = rh.variant(v)
         tr = var.tr
-        step = steps.setdefault(v, RtiStep(tr))
+        step = steps[v]
         ref = var.solver.solve(w0, p, lam)
         assert ref.success
         _pedals, w, _ = step.step(p[: tr.nX], tr.stage_parameters(p), w0)
@@ -186,29 +188,30 @@ def test_exported_step_is_the_rti_step_of_rti_hpipm():
 @needs_cc
 @pytest.mark.slow
 @pytest.mark.xfail(
-    run=False,
     strict=True,
-    reason="measured (benchmarks/bench_mpc_c.py, 952 UDDS steps): 18 steps hit the QP's"
-    " 50-iteration cap unconverged, and there C and Python differ by up to 1.4e-2;"
-    " the converged steps agree to ~1e-12. Not run in CI: it took 2210 s of the slow"
-    " selection (the Python reference step in CasADi's VM, ~1 s per step under load) for"
-    " a known failure; run it with --runxfail once the QP's stall is fixed",
+    reason="measured (1034 UDDS steps): every QP converges (at most 23 iterations), but on 5"
+    " steps the condensed QP's curvature spans 1e14 (late-horizon throttle: only the step"
+    " damping, against ~1e12 times that on an early stage's throttle) and C and Python,"
+    " rounding differently, stop at points 1e-9..1e-5 apart (worst 4.9e-3 relative on an"
+    " entry of 1.3e-6 with the 1e-6 floor); the other 1029 agree to <= 1e-8 (median 1e-14)",
 )
 def test_generated_c_matches_the_python_step_over_1000_recorded_steps(tmp_path: Path):
     """Build the export with cc -O2 *.c -lm, replay >= 1000 closed-loop steps (UDDS from
     30 s, 140 s) through its harness, compare every output (pedals, iterate, multipliers)
     with RtiStep's: relative difference <= 1e-6 (absolute floor 1e-6 for entries near 0);
     every C step converged (return 0); the static memory the C reports is the header's.
-    Measured: about 1e-12."""
+    Slow: 75 s on the shared 2-core machine (the export's cc -O2 build ~50 s, the Python
+    step ~15 ms with its function compiled)."""
     records, rh = _record(30.0, 140.0)
     assert len(records) >= 1000
     exp = export_mpc(tmp_path / "mpc")
     exe = build_exported(exp.directory)
-    steps: dict[str, RtiStep] = {}
+    # one step per variant (built once: building one generates and compiles its function)
+    steps = {v: RtiStep(rh.variant(v).tr) for v in {r[0] for r in records}}
     lines, refs = [], []
     for v, w0, p, _ in records:
-        tr = rh.variant(v).tr  # type: ignore[attr-defined]
-        step = steps.setdefault(v, RtiStep(tr))
+        tr = rh.variant(v).tr
+        step = steps[v]
         P = np.asarray(tr.stage_parameters(p), float)
         lam0 = np.zeros(tr.N * tr.nh)
         inputs = np.concatenate([p[: tr.nX], P.ravel(), w0, lam0])
