@@ -1,22 +1,28 @@
 """Mean-value powertrain over WLTC: warm real-time factor, accuracy, cold start (issue 16).
 
-Three integrations of the same closed loop (baseline driver, 0.05 s samples) in one run:
+Four integrations of the same closed loop (baseline driver, 0.05 s samples) in one run:
 
 * ``tight``: CVODES at rtol 1e-10 (the reference for the accuracy figures);
-* ``bdf``: today's CVODES settings of :func:`~ptctrl.powertrain.solver_defaults`, JIT;
+* ``bdf``: today's CVODES settings of :func:`~ptctrl.powertrain.solver_defaults`, every
+  mode JIT-compiled on entry;
+* ``cli``: the command line's settings (``solver_defaults(jit=True)``: CVODES, a mode
+  compiled by the background compiler once it has taken ``JIT_AFTER_STEPS`` steps);
 * ``ros2``: ``method="rosenbrock"`` (fixed-step ROS2, substeps <= 10 ms), each mode
   compiled (-O1, by a background compiler) once it has taken 50 steps.
 
 Warm figures are the second run in the process (everything compiled and loaded), wall
-and CPU. The cold start runs in a fresh process with an empty ``PTCTRL_CACHE_DIR`` (the
-process's wall time from interpreter start, peak RSS of the child; gcc's own time is in
-the wall figure only). ``--quick``: the first 300 s of the cycle.
+and CPU. The cold starts run in a fresh process with an empty ``PTCTRL_CACHE_DIR``:
+``cold_cli`` is the command itself, ``ptctrl simulate --cycle wltc`` (its wall time from
+interpreter start to exit, the background compiles it finishes at exit included; CPU and
+peak RSS of the process and of its compilers), ``cold_rosenbrock`` a ROS2 run from
+Python. ``--quick``: the first 300 s of the cycle.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -29,6 +35,7 @@ from run import Figure
 from ptctrl.cache import finish_background
 from ptctrl.cycles import load_cycle
 from ptctrl.powertrain import build_powertrain, run_cycle, solver_defaults
+from ptctrl.powertrain.builder import JIT_AFTER_STEPS
 from ptctrl.progress import set_quiet
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -46,6 +53,8 @@ ROS2 = replace(
     jit_background=True,
 )
 TIGHT = replace(solver_defaults("mvem"), rtol=1e-10, atol=1e-12)
+#: the command line's
+CLI = solver_defaults("mvem", jit=True)
 
 #: the child process of the cold start: one run, its KPIs as JSON on stdout
 _COLD = """
@@ -56,12 +65,10 @@ from ptctrl.cycles import load_cycle
 from ptctrl.powertrain import run_cycle, solver_defaults
 from ptctrl.progress import set_quiet
 set_quiet(True)
-duration, method = float(sys.argv[1]), sys.argv[2]
+duration = float(sys.argv[1])
 cycle = load_cycle("wltc").segment(0.0, duration)
-options = replace(solver_defaults("mvem"), jit=True)
-if method == "rosenbrock":
-    options = replace(options, method="rosenbrock", max_substep=1e-2, jit_after_steps=50,
-                      jit_flags=("-O1",), jit_background=True)
+options = replace(solver_defaults("mvem"), jit=True, method="rosenbrock", max_substep=1e-2,
+                  jit_after_steps=50, jit_flags=("-O1",), jit_background=True)
 k = run_cycle(cycle, options=options).kpis
 who = (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
 rss = [resource.getrusage(w).ru_maxrss / 1024 for w in who]
@@ -69,14 +76,14 @@ print(json.dumps({"fuel_g": k.fuel_g, "cpu_s": time.process_time(), "rss_mb": rs
 """
 
 
-def _cold(duration: float, method: str) -> tuple[float, float, list[float], dict]:
+def _cold_rosenbrock(duration: float) -> tuple[float, float, list[float], dict]:
     """Wall [s], child CPU [s], peak RSS [MB] (of the process, of its largest compiler)
-    and KPIs of a fresh process with an empty cache."""
+    and KPIs of a ROS2 run in a fresh process with an empty cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "PTCTRL_CACHE_DIR": cache, "PYTHONPATH": str(ROOT)}
         t0 = time.perf_counter()
         out = subprocess.run(
-            [sys.executable, "-c", _COLD, str(duration), method],
+            [sys.executable, "-c", _COLD, str(duration)],
             env=env,
             capture_output=True,
             text=True,
@@ -90,6 +97,27 @@ def _cold(duration: float, method: str) -> tuple[float, float, list[float], dict
     return wall, info["cpu_s"], info["rss_mb"], info
 
 
+def _cold_cli(duration: float) -> dict[str, float]:
+    """``ptctrl simulate --cycle wltc`` in a fresh process with an empty cache: wall [s]
+    to its exit, CPU [s] of it and its compilers, their peak RSS [MB], cache entries."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "PTCTRL_CACHE_DIR": cache, "PYTHONPATH": str(ROOT)}
+        argv = [sys.executable, "-m", "ptctrl", "simulate", "--cycle", "wltc", "--json"]
+        if duration < load_cycle("wltc").duration:
+            argv += ["--duration", f"{duration:g}"]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        entries = sum(1 for p in Path(cache).iterdir() if p.suffix in (".casadi", ".so"))
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    fuel = float(json.loads(out.stdout)["fuel_g"])
+    # ru_maxrss of the children: the largest single descendant waited for (KiB)
+    rss = after.ru_maxrss / 1024
+    return {"wall": wall, "cpu": cpu, "rss": rss, "entries": entries, "fuel": fuel}
+
+
 def run(quick: bool):
     set_quiet(True)
     cycle = load_cycle("wltc")
@@ -97,7 +125,7 @@ def run(quick: bool):
         cycle = cycle.segment(0.0, 300.0)
     plant = build_powertrain()
     kpis = {}
-    for name, options in (("tight", TIGHT), ("bdf", BDF), ("ros2", ROS2)):
+    for name, options in (("tight", TIGHT), ("bdf", BDF), ("cli", CLI), ("ros2", ROS2)):
         if name != "tight":
             run_cycle(cycle, plant=plant, options=options)  # compile / load
             finish_background()
@@ -112,7 +140,7 @@ def run(quick: bool):
         yield Figure(f"{name}_energy_balance_residual", abs(k.energy_balance_residual), "relative")
         yield Figure(f"{name}_shifts", k.shifts, "shifts")
     ref = kpis["tight"]
-    for name in ("bdf", "ros2"):
+    for name in ("bdf", "cli", "ros2"):
         k = kpis[name]
         yield Figure(f"{name}_fuel_vs_tight", 100 * (k.fuel_g / ref.fuel_g - 1), "%")
         yield Figure(
@@ -120,13 +148,17 @@ def run(quick: bool):
             100 * (k.speed_rms_error_kmh / ref.speed_rms_error_kmh - 1),
             "%",
         )
-    for method in ("bdf", "rosenbrock"):
-        wall, cpu, rss, info = _cold(cycle.duration, method)
-        yield Figure(f"cold_{method}_wall", wall, "s")
-        yield Figure(f"cold_{method}_cpu_python", cpu, "s")
-        yield Figure(f"cold_{method}_peak_rss_python", rss[0], "MB")
-        yield Figure(f"cold_{method}_peak_rss_compiler", rss[1], "MB")
-        yield Figure(f"cold_{method}_compiled_functions", info["entries"], "functions")
+    cli = _cold_cli(cycle.duration)
+    yield Figure("cold_cli_wall", cli["wall"], "s (ptctrl simulate --cycle wltc, target <= 30)")
+    yield Figure("cold_cli_cpu", cli["cpu"], "s (the process and its compilers)")
+    yield Figure("cold_cli_peak_rss", cli["rss"], "MB (largest process)")
+    yield Figure("cold_cli_compiled_functions", cli["entries"], f"functions ({JIT_AFTER_STEPS=})")
+    wall, cpu, rss, info = _cold_rosenbrock(cycle.duration)
+    yield Figure("cold_rosenbrock_wall", wall, "s")
+    yield Figure("cold_rosenbrock_cpu_python", cpu, "s")
+    yield Figure("cold_rosenbrock_peak_rss_python", rss[0], "MB")
+    yield Figure("cold_rosenbrock_peak_rss_compiler", rss[1], "MB")
+    yield Figure("cold_rosenbrock_compiled_functions", info["entries"], "functions")
 
 
 if __name__ == "__main__":  # pragma: no cover

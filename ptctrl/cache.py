@@ -17,6 +17,12 @@ Two ways of compiling share the folder, the key scheme and the staging:
   C source from :class:`casadi.CodeGenerator` compiled to ``<name>-<key>.so`` and loaded as
   a :func:`casadi.external`. For plain SX functions called many times per solve: the MPC.
 
+Either can run in the background (:func:`background_library`, :func:`background_integrator`):
+a compiler (or, for an integrator, a worker interpreter) builds the entry while the
+caller goes on with the uncompiled function, which gives the same numbers, and swaps
+it in when ready; one at a time, on the second core of a 2-core machine, and finished at
+interpreter exit so that the next run finds everything.
+
 Everything is built in a temporary folder inside the cache folder (CasADi writes its
 generated C into the working directory, so compiling works there) and moved to its final
 name by an atomic rename, so parallel runs never read a half-written file; the temporary

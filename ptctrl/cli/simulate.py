@@ -73,8 +73,6 @@ def summary_json(kpis: object) -> dict[str, object]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from dataclasses import replace
-
     from ptctrl.cycles import load_cycle
 
     # the inputs first: a bad cycle, segment or parameter file fails before the stack loads
@@ -89,7 +87,7 @@ def _run(args: argparse.Namespace) -> int:
         params=params,
         engine=args.engine,
         dt=args.dt,
-        options=replace(solver_defaults(args.engine), jit=True),
+        options=solver_defaults(args.engine, jit=True),
     )
     summary = summary_json(run.kpis)
     if args.out:

@@ -29,6 +29,7 @@ from ptctrl.sim import SolverOptions
 __all__ = [
     "DRIVELINE_PARTS",
     "ENGINES",
+    "JIT_AFTER_STEPS",
     "build_powertrain",
     "default_parameters",
     "engine_class",
@@ -235,8 +236,22 @@ def mean_value_parameters(values: Mapping[str, float]) -> ParameterSet:
     return default_parameters("mvem", shared)
 
 
-def solver_defaults(engine: str = "mvem") -> SolverOptions:
+#: With ``solver_defaults(jit=True)``: the integration steps a mode of the mean-value
+#: powertrain takes in the virtual machine before it is compiled. WLTC enters 44 mode
+#: combinations, most of them for a few shift transients: at 300 steps 15 of them earn
+#: their compile (30 functions, ~20 s of compiler CPU) instead of all (84, ~60 s), for
+#: 13 % more CPU in a warm run (16.4 against 14.5 s over WLTC at 0.1 s samples).
+JIT_AFTER_STEPS = 300
+
+
+def solver_defaults(engine: str = "mvem", *, jit: bool = False) -> SolverOptions:
     """Integrator settings for runs of the powertrain with ``engine``.
+
+    ``jit=True`` (the command line's runs): the mean-value plant's busy modes compiled
+    once they have taken :data:`JIT_AFTER_STEPS` steps, by the background compiler
+    (``-O1``), while the run goes on in the virtual machine with the same numbers, so a
+    first run on an empty cache costs little more than a warm one on a 2-core machine.
+    The crank-angle engine is always compiled (below).
 
     rtol 1e-6 (what the KPIs tolerate). The crank-angle engine: rtol 1e-5 (on UDDS
     15–75 s fuel moves by 2e-5 relative, speed RMS error not at all, energy residual
@@ -255,5 +270,15 @@ def solver_defaults(engine: str = "mvem") -> SolverOptions:
     if engine == "multicycle":
         return SolverOptions(
             rtol=1e-5, atol=1e-7, jit=True, method="adams", integrated_signals=fuel
+        )
+    if jit:
+        return SolverOptions(
+            rtol=1e-6,
+            atol=1e-8,
+            integrated_signals=fuel,
+            jit=True,
+            jit_after_steps=JIT_AFTER_STEPS,
+            jit_flags=("-O1",),
+            jit_background=True,
         )
     return SolverOptions(rtol=1e-6, atol=1e-8, integrated_signals=fuel)

@@ -158,20 +158,18 @@ def _listing(folder: Path) -> dict[str, tuple[int, int]]:
 @pytest.mark.parametrize(
     "command",
     [
-        ["simulate", "--cycle", "udds", "--duration", "5"],
+        # 120 s: the first mode (idle, then the launch) earns its compile
+        # (powertrain.JIT_AFTER_STEPS), in the background, finished at exit
+        ["simulate", "--cycle", "udds", "--duration", "120"],
         ["closed-loop", "--cycle", "udds", "--duration", "5", "--controller", "throttle-mpc"],
     ],
     ids=["simulate", "closed-loop"],
 )
-def test_a_warm_run_writes_nothing_and_compiles_nothing(
-    command: list[str], folder: Path, tmp_path: Path
-) -> None:
+def test_a_warm_run_writes_nothing_and_compiles_nothing(command: list[str], folder: Path) -> None:
     """The second of two identical runs leaves the cache's listing (names, sizes, times)
     as the first left it and announces no compile."""
     env = {**os.environ, "PTCTRL_CACHE_DIR": str(folder)}
-    argv = [sys.executable, "-m", "ptctrl", *command]
-    if command[0] == "simulate":
-        argv += ["--out", str(tmp_path / "out")]
+    argv = [sys.executable, "-m", "ptctrl", *command, "--json"]
     first = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr
     before = _listing(folder)
@@ -180,3 +178,8 @@ def test_a_warm_run_writes_nothing_and_compiles_nothing(
     assert second.returncode == 0, second.stderr
     assert "compiling" not in second.stderr
     assert _listing(folder) == before
+    if command[0] == "simulate":
+        # the first run swapped its compiled mode in (background compile) mid-run, the
+        # second had it from the start: the same numbers to the last digit
+        fuel = [json.loads(run.stdout)["fuel_g"] for run in (first, second)]
+        assert fuel[0] == fuel[1] > 0.0
