@@ -190,10 +190,11 @@ def test_exported_step_is_the_rti_step_of_rti_hpipm():
 @pytest.mark.xfail(
     strict=True,
     reason="measured (1034 UDDS steps): every QP converges (at most 23 iterations), but on 5"
-    " steps the condensed QP's curvature spans 1e14 (late-horizon throttle: only the step"
-    " damping, against ~1e12 times that on an early stage's throttle) and C and Python,"
-    " rounding differently, stop at points 1e-9..1e-5 apart (worst 4.9e-3 relative on an"
-    " entry of 1.3e-6 with the 1e-6 floor); the other 1029 agree to <= 1e-8 (median 1e-14)",
+    " steps the open-converter model's discrete map has a derivative up to -3953 per sample"
+    " along the stator speed, condensing amplifies it (|Phi_N| up to 5.5e6) and the QP's"
+    " curvature spans 1e14; C and Python, rounding differently, land 1e-9..1e-5 apart"
+    " there (worst 4.9e-3 relative on an entry of 1.3e-6 with the 1e-6 floor); the other"
+    " 1029 agree to <= 1e-8 (median 1e-14)",
 )
 def test_generated_c_matches_the_python_step_over_1000_recorded_steps(tmp_path: Path):
     """Build the export with cc -O2 *.c -lm, replay >= 1000 closed-loop steps (UDDS from
