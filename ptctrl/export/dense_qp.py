@@ -13,10 +13,16 @@ length for primal and dual, fraction to the boundary 0.995, a cold start (``x = 
 ``s = max(residual, 1)``, ``z = 1``), a fixed iteration cap.
 
 This is, line for line, the algorithm of ``templates/ptctrl_qp.c``, which
-:mod:`ptctrl.export.mpc_c` ships with the exported MPC: the C exploits the zeros of
-``A`` and of the Cholesky factor (the same arithmetic, fewer operations), NumPy uses dense
-products. :data:`MAX_ITER`, :data:`TOL` and :data:`TOL_MU` are written into the exported
-header, so the two solvers stop by the same rule.
+:mod:`ptctrl.export.mpc_c` ships with the exported MPC, and operation for operation its
+arithmetic: every sum is accumulated in the C's order (the products with ``A`` and
+``H``, the normal matrix row by row, the right-looking Cholesky factorisation and its
+solves), so the two round alike. The C skips the structural zeros of ``A`` and of the
+factor, which here are exact zeros added. That is what makes the exported step checkable
+to 1e-6 on every output: on steps whose condensed QP's curvature spans 1e14 a different
+order of summation (BLAS, LAPACK) moved the solution by up to 1e-5. It costs speed: about
+60 ms per QP of the throttle MPC (80 variables, 100 rows), against 10 ms with NumPy's
+BLAS products. :data:`MAX_ITER`, :data:`TOL` and :data:`TOL_MU` are written into the
+exported header, so the two solvers stop by the same rule.
 """
 
 from __future__ import annotations
@@ -74,6 +80,66 @@ class DenseQpResult:
     converged: bool
 
 
+# The products, sums and factorisation below run in the C's order of operations (each
+# entry's terms accumulated one by one, in the C's loop order, from 0), so that NumPy and
+# the C round identically: the condensed QP's curvature can span 1e14, and there any
+# other order (BLAS's blocked sums, LAPACK's Cholesky) moved the solution by up to 1e-5.
+# Terms the C skips as structural zeros are exact zeros here (adding them changes nothing).
+
+
+def _seq_sum(terms: np.ndarray) -> float:
+    """``((0 + t_0) + t_1) + …``: a sum in order (the C's accumulation loop)."""
+    return float(np.cumsum(terms)[-1]) if terms.size else 0.0
+
+
+def _mul_C(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``[A x; x]``, each row's products summed in column order (the C's ``mul_C``)."""
+    v = np.zeros(A.shape[0])
+    for j in range(A.shape[1]):
+        v = v + A[:, j] * x[j]
+    return np.concatenate([v, x])
+
+
+def _mul_Ct(A: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``Aᵀ y[:m] + y[m:]``, starting from ``y[m:]``, rows added in order (``mul_Ct``)."""
+    m = A.shape[0]
+    out = y[m:].copy()
+    for i in range(m):
+        out = out + A[i] * y[i]
+    return out
+
+
+def _cholesky(K: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factor by the C's right-looking elimination (column by column, the
+    trailing lower block updated by ``L_ik L_jk``); only ``K``'s lower triangle is read."""
+    L = np.tril(K)
+    n = L.shape[0]
+    for k in range(n):
+        d = L[k, k]
+        if not d > 0.0:
+            raise np.linalg.LinAlgError("normal matrix not positive definite")
+        d = np.sqrt(d)
+        L[k, k] = d
+        c = L[k + 1 :, k] / d
+        L[k + 1 :, k] = c
+        L[k + 1 :, k + 1 :] -= np.outer(c, c)
+    return np.tril(L)
+
+
+def _chol_solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(L Lᵀ)⁻¹ b``: forward by columns, backward by rows summed in order (``chol_solve``)."""
+    b = b.copy()
+    n = b.size
+    for k in range(n):
+        y = b[k] / L[k, k]
+        b[k] = y
+        b[k + 1 :] = b[k + 1 :] - L[k + 1 :, k] * y
+    for k in range(n - 1, -1, -1):
+        acc = np.subtract.accumulate(np.concatenate([[b[k]], L[k + 1 :, k] * b[k + 1 :]]))
+        b[k] = acc[-1] / L[k, k]
+    return b
+
+
 @dataclass(frozen=True)
 class _Iterate:
     """One iteration's data: the Newton direction and the step to the boundary."""
@@ -92,11 +158,10 @@ class _Iterate:
 
     def direction(self, rc_l: np.ndarray, rc_u: np.ndarray) -> tuple[np.ndarray, ...]:
         """``(dx, ds_l, ds_u, dz_l, dz_u)`` for complementarity right-hand sides."""
-        m = self.A.shape[0]
         q = (rc_l + self.z_l * self.rp_l) / self.s_l - (rc_u + self.z_u * self.rp_u) / self.s_u
-        rhs = -self.rd - (self.A.T @ q[:m] + q[m:])
-        dx = np.linalg.solve(self.Lc.T, np.linalg.solve(self.Lc, rhs))
-        dv = np.concatenate([self.A @ dx, dx])
+        rhs = -self.rd - _mul_Ct(self.A, q)
+        dx = _chol_solve(self.Lc, rhs)
+        dv = _mul_C(self.A, dx)
         ds_l = np.where(self.has_lo, dv + self.rp_l, 0.0)
         ds_u = np.where(self.has_hi, -dv + self.rp_u, 0.0)
         dz_l = np.where(self.has_lo, -(rc_l + self.z_l * ds_l) / self.s_l, 0.0)
@@ -144,15 +209,10 @@ def solve_dense_qp(
     tol_d = tol * g_scale
     tol_c = tol_mu * g_scale
     tol_p = tol * (1.0 + float(max(np.max(np.abs(lo_f)), np.max(np.abs(hi_f)))))
-
-    def C(x: np.ndarray) -> np.ndarray:
-        return np.concatenate([A @ x, x])
-
-    def Ct(y: np.ndarray) -> np.ndarray:
-        return A.T @ y[:m] + y[m:]
+    A_abs = np.abs(A)
 
     x = np.zeros(n)
-    v = C(x)
+    v = _mul_C(A, x)
     s_l = np.where(has_lo, np.maximum(v - lo_f, 1.0), 1.0)
     s_u = np.where(has_hi, np.maximum(hi_f - v, 1.0), 1.0)
     z_l = np.where(has_lo, 1.0, 0.0)
@@ -160,13 +220,19 @@ def solve_dense_qp(
     converged = False
     it = 0
     for it in range(max_iter + 1):
-        v = C(x)
-        Hx = H @ x
-        Clam = Ct(z_l - z_u)
+        v = _mul_C(A, x)
+        Hx = np.zeros(n)
+        H_abs_x = np.zeros(n)
+        for k in range(n):  # the C's row-j loop over k (H symmetric: H[k, j] = H[j, k])
+            t = H[k] * x[k]
+            Hx = Hx + t
+            H_abs_x = H_abs_x + np.abs(t)
+        lam_v = z_l - z_u
+        Clam = _mul_Ct(A, lam_v)
         rd = Hx + g - Clam
         rp_l = np.where(has_lo, v - lo_f - s_l, 0.0)
         rp_u = np.where(has_hi, hi_f - v - s_u, 0.0)
-        mu = float(s_l @ z_l + s_u @ z_u) / nc if nc else 0.0
+        mu = _seq_sum(s_l * z_l + s_u * z_u) / nc if nc else 0.0
         err_d = float(np.max(np.abs(rd), initial=0.0))
         err_p = max(
             float(np.max(np.abs(rp_l), initial=0.0)), float(np.max(np.abs(rp_u), initial=0.0))
@@ -176,23 +242,18 @@ def solve_dense_qp(
         # only to about n·eps of that; max |Hx| alone is smaller where the terms cancel,
         # and on a step with a tiny gradient left the tolerance below rounding, so the
         # iterates wandered in a flat direction until the cap)
-        lam_abs = np.abs(z_l - z_u)
-        size_d = float(
-            np.max(
-                np.abs(H) @ np.abs(x) + np.abs(A).T @ lam_abs[:m] + lam_abs[m:] + np.abs(g),
-                initial=0.0,
-            )
-        )
+        size_d = float(np.max(H_abs_x + _mul_Ct(A_abs, np.abs(lam_v)) + np.abs(g), initial=0.0))
         if err_d <= max(tol_d, tol * size_d) and err_p <= tol_p and mu <= tol_c:
             converged = True
             break
         if it == max_iter:
             break
         W = z_l / s_l + z_u / s_u
-        # einsum, not a matrix product: BLAS's threaded GEMM on this small product stalled
-        # for milliseconds on a loaded 2-core machine (threads waiting for each other)
-        K = H + np.einsum("ki,kj->ij", W[:m, None] * A, A) + np.diag(W[m:])
-        Lc = np.linalg.cholesky(K)
+        K = H.copy()
+        for r in range(m):  # the rows' terms in order, then the bounds' (the C's order)
+            K += np.outer(A[r], W[r] * A[r])
+        K[np.diag_indices(n)] += W[m:]
+        Lc = _cholesky(K)
 
         it_state = _Iterate(A, Lc, rd, rp_l, rp_u, s_l, s_u, z_l, z_u, has_lo, has_hi)
         direction = it_state.direction
@@ -201,15 +262,16 @@ def solve_dense_qp(
         aff = direction(s_l * z_l, s_u * z_u)
         a_aff = max_step(aff)
         mu_aff = (
-            float(
-                (s_l + a_aff * aff[1]) @ (z_l + a_aff * aff[3])
-                + (s_u + a_aff * aff[2]) @ (z_u + a_aff * aff[4])
+            _seq_sum(
+                (s_l + a_aff * aff[1]) * (z_l + a_aff * aff[3])
+                + (s_u + a_aff * aff[2]) * (z_u + a_aff * aff[4])
             )
             / nc
             if nc
             else 0.0
         )
-        sigma = (mu_aff / mu) ** 3 if mu > 0.0 else 0.0
+        # Python floats: ** is the C library's pow, as in the C
+        sigma = float(mu_aff / mu) ** 3 if mu > 0.0 else 0.0
         cor = direction(
             np.where(has_lo, s_l * z_l + aff[1] * aff[3] - sigma * mu, 0.0),
             np.where(has_hi, s_u * z_u + aff[2] * aff[4] - sigma * mu, 0.0),

@@ -22,9 +22,10 @@ Per control-model variant (converter ``open`` and ``locked``) the step is
    stage's throttle and brake clipped to their bounds and made exclusive,
    :func:`ptctrl.mpc.receding_horizon.exclusive_pedals`).
 
-The reference in Python is :class:`RtiStep`: the same CasADi function in CasADi's
-virtual machine and :func:`~ptctrl.export.dense_qp.solve_dense_qp` in NumPy, the same
-algorithm the C runs. It is the RTI of ``rti-hpipm`` (ptctrl's closed-loop default) with
+The reference in Python is :class:`RtiStep`: the same CasADi function (compiled into
+ptctrl's cache, or in CasADi's virtual machine) and
+:func:`~ptctrl.export.dense_qp.solve_dense_qp` in NumPy, the same algorithm the C runs,
+in the C's order of operations. It is the RTI of ``rti-hpipm`` (ptctrl's closed-loop default) with
 the QP condensed and solved by this interior-point method in place of HPIPM: the same QP
 (strictly convex in the inputs, so one solution), a different solver and tolerance (how
 far apart the two are is measured by the test and ``benchmarks/bench_mpc_c.py``).
@@ -223,9 +224,9 @@ class RtiStep:
     With ``jit`` (default, as :class:`ptctrl.mpc.solvers.RtiSolver`) the function is
     CasADi's generated C compiled once into the cache
     (:func:`ptctrl.cache.shared_library_function`, ``-O1``; about 10 s per variant, then
-    loaded), otherwise it runs in CasADi's virtual machine (the same numbers to rounding;
-    measured 20 ms against 10 ms per step). Either way the C export is checked against
-    another QP solver's arithmetic and its own build of the generated code.
+    loaded), otherwise it runs in CasADi's virtual machine (slower; the same arithmetic).
+    The update ``w = c + T z`` runs in the C's order too (see :mod:`ptctrl.export.dense_qp`
+    for why the order matters).
     """
 
     tr: Transcription
@@ -244,11 +245,18 @@ class RtiStep:
         del lam0  # the interior-point QP starts cold
         out = self.function(X0, np.asarray(P, float).T, w0)
         H, g, A, lba, uba, lbx, ubx = (np.array(o) for o in out[:7])
-        T = out[7].sparse() if hasattr(out[7], "sparse") else np.array(out[7])
+        T_nz = np.array(out[7].nonzeros())
         c, lam_scale = (np.array(o).ravel() for o in out[8:])
         res = dense_qp.solve_dense_qp(H, g, A, lba, uba, lbx, ubx)
         self.last = res
-        w = c + T @ res.x
+        # w = c + T z column by column, as the exported C adds it (the same rounding: T
+        # carries the condensing's state sensitivities, up to ~1e6, whose terms cancel)
+        sp = self.function.sparsity_out(QP_OUTPUTS.index("T"))
+        colind, row = sp.colind(), np.array(sp.row(), int)
+        w = c.copy()
+        for j in range(sp.size2()):
+            k = slice(colind[j], colind[j + 1])
+            w[row[k]] += T_nz[k] * res.x[j]
         lam = lam_scale * res.lam_a
         u0 = self.tr.u_slice(0).start
         th = min(max(w[u0], self.tr.lbU[0]), self.tr.ubU[0])

@@ -187,22 +187,17 @@ def test_exported_step_is_the_rti_step_of_rti_hpipm():
 
 @needs_cc
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured (1034 UDDS steps): every QP converges (at most 23 iterations), but on 5"
-    " steps the open-converter model's discrete map has a derivative up to -3953 per sample"
-    " along the stator speed, condensing amplifies it (|Phi_N| up to 5.5e6) and the QP's"
-    " curvature spans 1e14; C and Python, rounding differently, land 1e-9..1e-5 apart"
-    " there (worst 4.9e-3 relative on an entry of 1.3e-6 with the 1e-6 floor); the other"
-    " 1029 agree to <= 1e-8 (median 1e-14)",
-)
 def test_generated_c_matches_the_python_step_over_1000_recorded_steps(tmp_path: Path):
     """Build the export with cc -O2 *.c -lm, replay >= 1000 closed-loop steps (UDDS from
     30 s, 140 s) through its harness, compare every output (pedals, iterate, multipliers)
     with RtiStep's: relative difference <= 1e-6 (absolute floor 1e-6 for entries near 0);
     every C step converged (return 0); the static memory the C reports is the header's.
-    Slow: 75 s on the shared 2-core machine (the export's cc -O2 build ~50 s, the Python
-    step ~15 ms with its function compiled)."""
+    Measured: 0 on every output of 1034 steps (the NumPy QP and the update run in the C's
+    order of operations); before, 5 steps whose condensed QP's curvature spans 1e14 (the
+    open-converter map's derivative up to -3953 per sample along the stator speed,
+    amplified through the horizon) differed by up to 4.9e-3 relative.
+    Slow: about 2.5 min on the shared 2-core machine (the export's cc -O2 build ~50 s, the
+    Python step ~60 ms with its function compiled)."""
     records, rh = _record(30.0, 140.0)
     assert len(records) >= 1000
     exp = export_mpc(tmp_path / "mpc")
