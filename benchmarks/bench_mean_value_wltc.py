@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -30,7 +29,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from run import Figure
+from run import Figure, cold_command
 
 from ptctrl.cache import finish_background
 from ptctrl.cycles import load_cycle
@@ -97,27 +96,6 @@ def _cold_rosenbrock(duration: float) -> tuple[float, float, list[float], dict]:
     return wall, info["cpu_s"], info["rss_mb"], info
 
 
-def _cold_cli(duration: float) -> dict[str, float]:
-    """``ptctrl simulate --cycle wltc`` in a fresh process with an empty cache: wall [s]
-    to its exit, CPU [s] of it and its compilers, their peak RSS [MB], cache entries."""
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "PTCTRL_CACHE_DIR": cache, "PYTHONPATH": str(ROOT)}
-        argv = [sys.executable, "-m", "ptctrl", "simulate", "--cycle", "wltc", "--json"]
-        if duration < load_cycle("wltc").duration:
-            argv += ["--duration", f"{duration:g}"]
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
-        wall = time.perf_counter() - t0
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        entries = sum(1 for p in Path(cache).iterdir() if p.suffix in (".casadi", ".so"))
-    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
-    fuel = float(json.loads(out.stdout)["fuel_g"])
-    # ru_maxrss of the children: the largest single descendant waited for (KiB)
-    rss = after.ru_maxrss / 1024
-    return {"wall": wall, "cpu": cpu, "rss": rss, "entries": entries, "fuel": fuel}
-
-
 def run(quick: bool):
     set_quiet(True)
     cycle = load_cycle("wltc")
@@ -148,11 +126,16 @@ def run(quick: bool):
             100 * (k.speed_rms_error_kmh / ref.speed_rms_error_kmh - 1),
             "%",
         )
-    cli = _cold_cli(cycle.duration)
-    yield Figure("cold_cli_wall", cli["wall"], "s (ptctrl simulate --cycle wltc, target <= 30)")
-    yield Figure("cold_cli_cpu", cli["cpu"], "s (the process and its compilers)")
-    yield Figure("cold_cli_peak_rss", cli["rss"], "MB (largest process)")
-    yield Figure("cold_cli_compiled_functions", cli["entries"], f"functions ({JIT_AFTER_STEPS=})")
+    argv = ["simulate", "--cycle", "wltc", "--json"]
+    if quick:
+        argv += ["--duration", f"{cycle.duration:g}"]
+    cli = cold_command(argv, timeout_s=600.0)
+    how = "" if cli.finished else f", DID NOT FINISH (exit {cli.returncode})"
+    label = f"s (ptctrl simulate --cycle wltc, target <= 30{how})"
+    yield Figure("cold_cli_wall", cli.wall_s, label)
+    yield Figure("cold_cli_cpu", cli.cpu_s, "s (the process and its compilers)")
+    yield Figure("cold_cli_peak_rss", cli.peak_rss_mb, "MB (largest process)")
+    yield Figure("cold_cli_compiled_functions", cli.entries, f"functions ({JIT_AFTER_STEPS=})")
     wall, cpu, rss, info = _cold_rosenbrock(cycle.duration)
     yield Figure("cold_rosenbrock_wall", wall, "s")
     yield Figure("cold_rosenbrock_cpu_python", cpu, "s")

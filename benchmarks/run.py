@@ -15,7 +15,12 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
+import os
+import signal
+import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -44,6 +49,75 @@ def best_of(fn: Callable[[], object], repeat: int = 3) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+@dataclass(frozen=True)
+class ColdRun:
+    """A command run in a fresh process on an empty compile cache (:func:`cold_command`)."""
+
+    #: wall time from the start of the process to its exit (or to the timeout) [s]
+    wall_s: float
+    #: CPU time of the command and every process it waited for (compilers) [s]
+    cpu_s: float
+    #: largest resident set of any one of those processes [MB]
+    peak_rss_mb: float
+    #: entries the command left in the cache (compiled functions)
+    entries: int
+    #: whether it ended by itself within the timeout
+    finished: bool
+    #: its exit code (``None`` at the timeout) and standard output
+    returncode: int | None
+    stdout: str
+
+
+#: Runs the command given on its command line and prints its resource usage (the
+#: command's process tree: everything it waited for) as JSON on stderr's last line.
+_MEASURE = """
+import json, resource, subprocess, sys
+code = subprocess.run(sys.argv[1:]).returncode
+r = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(json.dumps({"cpu": r.ru_utime + r.ru_stime, "rss": r.ru_maxrss / 1024, "code": code}),
+      file=sys.stderr)
+"""
+
+
+def cold_command(argv: list[str], timeout_s: float) -> ColdRun:
+    """Run ``python -m ptctrl *argv`` in a fresh process with an empty ``PTCTRL_CACHE_DIR``.
+
+    Stopped (its whole process group) after ``timeout_s`` [s]: a cold start that does not
+    finish is reported as such, with the time it was given.
+    """
+    root = HERE.parent
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "PTCTRL_CACHE_DIR": cache, "PYTHONPATH": str(root)}
+        cmd = [sys.executable, "-c", _MEASURE, sys.executable, "-m", "ptctrl", *argv]
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(
+            cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            start_new_session=True,
+        )  # fmt: skip
+        try:
+            out, err = proc.communicate(timeout=timeout_s)
+            finished = True
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, err = proc.communicate()
+            finished = False
+        wall = time.perf_counter() - t0
+        entries = sum(1 for p in Path(cache).iterdir() if p.suffix in (".casadi", ".so"))
+    cpu, rss, code = float("nan"), float("nan"), None
+    if finished and err.strip():
+        usage = json.loads(err.strip().splitlines()[-1])
+        cpu, rss, code = float(usage["cpu"]), float(usage["rss"]), int(usage["code"])
+    return ColdRun(
+        wall_s=wall,
+        cpu_s=cpu,
+        peak_rss_mb=rss,
+        entries=entries,
+        finished=finished and code == 0,
+        returncode=code,
+        stdout=out,
+    )
 
 
 def _modules(names: list[str]) -> Iterator[tuple[str, object]]:
