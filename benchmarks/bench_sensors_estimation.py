@@ -11,16 +11,23 @@ for ``--duration`` s:
 - ``truth``: the plant's signals, the grade announced 0 (the controller's default view);
 - ``oracle``: the plant's signals, the true grade announced every sample, as the model's
   equivalent grade (mass folded in: the best a fixed-mass model can be told);
-- ``sensors``: the default sensor set (``[sensors]``) and the EKF, its grade announced.
+- ``sensors``: the default sensor set (``[sensors]``) and the EKF, its grade announced;
+- ``sensors_oracle`` (diagnostic, not by default): the sensors and the EKF's states, the
+  true equivalent grade announced: what the estimated grade costs against the states.
 
 Prints per run: fuel [g], speed RMS error [km/h], jerk RMS [m/s³], shifts, CPU and wall
 time [s]; for ``sensors`` the grade error RMS [% grade] and the largest mass error [%]
 after ``--settle`` s, and the sensors-vs-truth / sensors-vs-oracle differences against
 the issue's acceptance (speed RMS within 0.2 km/h, fuel within 1 %, shifts and jerk
-within 10 %). ``--json FILE`` writes the figures.
+within 10 %). ``--json FILE`` writes the figures, ``--trace FILE`` the runs' time
+series (``.npz``: speed, acceleration, pedals; for the sensor runs the estimate, the
+announced grade and the learning flags); ``--tuning FIELD=VALUE`` (repeatable) sets a
+:class:`~ptctrl.mpc.road_estimation.RoadEkfTuning` field and ``--announce-length`` the
+announced grade's smoothing, for studies of them.
 
-Run ``python benchmarks/bench_sensors_estimation.py --cycle udds --start 0`` (full
-cycle: ~10 min of CPU per run) or on a segment with ``--duration``.
+Run ``python benchmarks/bench_sensors_estimation.py --cycle udds`` (full cycle, the
+shift MPC: ~2 min of CPU on truth, ~4 on sensors) or on a segment with ``--start`` and
+``--duration``; measured figures in ``docs/concepts/sensors-and-estimation.md``.
 """
 
 from __future__ import annotations
@@ -104,6 +111,20 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--settle", type=float, default=30.0)
     ap.add_argument("--runs", default="truth,oracle,sensors")
     ap.add_argument("--json", default=None)
+    ap.add_argument(
+        "--tuning",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="an estimator tuning field (RoadEkfTuning), repeatable",
+    )
+    ap.add_argument(
+        "--announce-length",
+        type=float,
+        default=None,
+        help="[m] SensorFeedback.ANNOUNCE_LENGTH for this run (a study of it)",
+    )
+    ap.add_argument("--trace", default=None, help="write the runs' time series (.npz)")
     return ap
 
 
@@ -122,32 +143,43 @@ def measure(args: argparse.Namespace) -> dict[str, dict[str, float]]:
     road = RoadLoad.from_parameters(values)
     along = trace_distance(cycle, args.start) if args.profile == "distance" else None
     grade = grade_profile(args.lead, args.ramp, args.hold, args.peak, along)
-    common = dict(
+    from ptctrl.mpc.road_estimation import RoadEkfTuning
+
+    if args.announce_length is not None:
+        from ptctrl.mpc.sensor_feedback import SensorFeedback
+
+        SensorFeedback.ANNOUNCE_LENGTH = args.announce_length
+    fields = dict(kv.split("=", 1) for kv in args.tuning)
+    tuning = RoadEkfTuning(**{k: float(v) for k, v in fields.items()})
+    common: dict[str, Any] = dict(
+        estimator_tuning=tuning,
         start=args.start,
         duration=args.duration,
         road_grade=grade,
         plant_overrides={"vehicle.m": args.mass * float(values["vehicle.m"])},
     )
     out: dict[str, dict[str, float]] = {}
+    traces: dict[str, np.ndarray] = {}
     make = runner.make_controller
     for name in args.runs.split(","):
-        if name == "oracle":
+        if name in ("oracle", "sensors_oracle"):
 
             def oracle(n: str, ctx: Any) -> Any:
                 return Oracle(make(n, ctx), grade, args.mass, float(road.c_r))
 
             runner.make_controller = oracle  # type: ignore[assignment]
-        sensors = SensorSet.from_parameters(values) if name == "sensors" else None
+        on_sensors = name.startswith("sensors")
+        sensors = SensorSet.from_parameters(values) if on_sensors else None
         c0, w0 = time.process_time(), time.perf_counter()
         try:
             run = runner.run_closed_loop(
                 args.controller,
                 cycle,
                 sensors=sensors,
-                **common,  # type: ignore[arg-type]
+                **common,
             )
         finally:
-            runner.make_controller = make  # type: ignore[assignment]
+            runner.make_controller = make
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
         k = run.kpis
         row = {
@@ -158,7 +190,7 @@ def measure(args: argparse.Namespace) -> dict[str, dict[str, float]]:
             "cpu_s": cpu,
             "wall_s": wall,
         }
-        if name == "sensors":
+        if on_sensors:
             t = run.run.t
             est = [a.info["estimate"] for a in run.run.actions]
             g = np.array([e["grade"] for e in est])
@@ -170,7 +202,17 @@ def measure(args: argparse.Namespace) -> dict[str, dict[str, float]]:
             )
             row["mass_max_error_percent"] = float(100 * np.max(np.abs(m[sel] / args.mass - 1)))
             row["mass_final_error_percent"] = float(100 * (m[-1] / args.mass - 1))
+            keys = ("grade", "equivalent_grade", "announced_grade", "mass_factor")
+            for key in (*keys, "grade_std", "mass_factor_std", "adapt", "adapt_mass"):
+                traces[f"{name}.estimate.{key}"] = np.array([float(e[key]) for e in est])
+            traces[f"{name}.true_grade"] = true
+        res = run.run.result
+        traces[f"{name}.t"] = res.t
+        for path in ("vehicle.v", "vehicle.a", "engine.throttle", "brake.command"):
+            traces[f"{name}.{path}"] = np.asarray(res[path], float)
         out[name] = row
+    if getattr(args, "trace", None):
+        np.savez_compressed(args.trace, **traces)  # type: ignore[arg-type]
     return out
 
 

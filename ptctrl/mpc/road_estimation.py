@@ -14,13 +14,16 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["RoadEkfTuning", "RoadGradeMassEkf"]
+__all__ = ["ROAD_STATES", "RoadEkfTuning", "RoadGradeMassEkf"]
 
 
 #: Model states the ECU knows exactly (its own idle controller's integrator): set from
 #: its reading after every update, with no uncertainty (a measurement with a tiny noise
 #: would let any model error in its dynamics pull the other states, the grade too).
 _ECU_STATES = ("engine.idle_integral",)
+#: The states the EKF appends to the control model's, in this order.
+ROAD_STATES = ("road.grade", "vehicle.mass_factor")
+_GRADE, _MASS = -2, -1
 
 
 @dataclass(frozen=True)
@@ -33,20 +36,39 @@ class RoadEkfTuning:
         Random walk of the grade per √m travelled [rad/√m]: the grade changes with the
         distance, not the time (at rest it cannot change under the car). A road ramps
         from 0 to 6 % over ~100 m (6e-4 rad/m); 5e-3 rad/√m follows such a ramp with a lag
-        of ~1 s at 10 m/s (measured: 2.5 s lag at 1e-2 rad/√s per time, ≈ 3e-3 per √m at
-        10 m/s).
+        of ~1 s at 10 m/s.
     mass_walk
-        Random walk of the mass factor per √s [1/√s]: the mass is constant over a trip
-        (a slow walk keeps the filter from locking); 1e-3/√s: ±1 % over 100 s.
+        Random walk of the mass factor per √s [1/√s]: the mass is a constant over a trip
+        (payload, fuel burnt: < 3 % of it); 1e-4/√s (±1 % over 10⁴ s) only keeps the
+        filter from locking. A faster walk lets the mass take up the grade's error
+        wherever the grade is not followed (it ramped while the car braked or stood).
     mass_initial
         Standard deviation of the initial mass factor [1]: ±20 % (driver alone to a full
         car and luggage on a 1400 kg sedan).
     grade_initial
-        Standard deviation of the initial grade [rad] (±6 %).
+        Standard deviation of the initial grade [rad]: ±3 %, so ±6 % at two sigmas
+        (the design limit of main roads, AASHTO and RAL: 4–6 %). The prior sets how a
+        launch's missing force splits between grade and mass before the acceleration's
+        variation tells them apart: at ±6 % the grade took 80 % of it and the mass
+        stood 8 % off at 30 s of UDDS.
     state_walk
         Process noise of the model states per √s, as a fraction of each state's nominal
         magnitude: covers the control model's error against the plant (drive shaft,
         tire slip, converter reductions).
+    speed_walk
+        Process noise of the vehicle speed per √s [m/s/√s]: the force balance's error
+        as a white acceleration noise (drive-shaft wind-up, tire slip, gusts),
+        0.05 m/s/√s ≈ 0.16 m/s² over a 0.1 s sample. The speed's share of
+        :attr:`state_walk` was 0.2 m/s/√s (0.02 of 10 m/s): so loose a force balance
+        weighs every sample's acceleration little, and one launch told the mass only
+        to 8 %; what the walk leaves of the force error is learnt as grade, so a smaller
+        one follows faster and passes the model's errors into the grade.
+    brake_gain
+        Relative uncertainty of the friction brake's torque for a command [1]: the pad's
+        friction coefficient moves ±10–20 % with temperature, speed and wear (Breuer &
+        Bill, *Brake Technology Handbook*). It enters the speed's process noise in
+        proportion to the brake's deceleration, so that braking lowers the weight of
+        the force balance on the grade (still learnt) instead of stopping it.
     speed_floor, engine_speed_floor, pressure_floor
         Least measurement standard deviations [m/s, rad/s, Pa]: the control model's
         output error, which exceeds the sensors' noise (speed: the missing drive-shaft
@@ -54,10 +76,12 @@ class RoadEkfTuning:
     """
 
     grade_walk: float = 5e-3
-    mass_walk: float = 1e-3
+    mass_walk: float = 1e-4
     mass_initial: float = 0.2
-    grade_initial: float = 0.06
+    grade_initial: float = 0.03
     state_walk: float = 0.02
+    speed_walk: float = 0.05
+    brake_gain: float = 0.15
     speed_floor: float = 0.02
     engine_speed_floor: float = 2.0
     pressure_floor: float = 1500.0
@@ -67,8 +91,9 @@ class RoadGradeMassEkf:
     """EKF on the control model augmented with the road grade and the vehicle mass.
 
     The state is the control model's ``x`` (either variant, :func:`build_control_model`)
-    and two random walks: the grade ``θ`` [rad] and the mass factor ``μ = Δm/m`` [1]
-    (the true mass is ``(1 + μ)`` times the model's). The process model is the model's
+    and two road states: the grade ``θ`` [rad], a random walk along the distance
+    travelled, and the mass factor ``μ = Δm/m`` [1], a random constant (the true mass
+    is ``(1 + μ)`` times the model's). The process model is the model's
     discrete step with ``θ`` as its grade and the vehicle equation corrected for ``μ``:
     with ``r = m_eff/m`` (the model's effective inertia over its mass, exactly
     ``−(∂a_road/∂θ)/(∂v̇/∂θ)`` of the model's own equations) and ``a_road`` the grade and
@@ -141,7 +166,7 @@ class RoadGradeMassEkf:
             fv = (r * f[iv] - mu * a_road) / (r + mu)
             fa = ca.vertcat(f[:iv], fv, f[iv + 1 :], 0.0, 0.0)
             xa = ca.vertcat(x, th, mu)
-            names = (*m.x_names, "road.grade", "vehicle.mass_factor")
+            names = (*m.x_names, *ROAD_STATES)
             aug = replace(
                 m,
                 x_names=names,
@@ -150,20 +175,27 @@ class RoadGradeMassEkf:
             )
             xs = ca.SX.sym("xa", aug.nx)
             xn = aug.discrete(self.dt, 2)(xs, u, q)[0]
-            step = ca.Function("step", [xs, u, q], [xn, ca.jacobian(xn, xs)])
+            # the brake's share of the deceleration [m/s²] (linear in its command)
+            brake = ca.jacobian(aug.f(xs, u, q)[iv], u[1]) * u[1]
+            step = ca.Function("step", [xs, u, q], [xn, ca.jacobian(xn, xs), brake])
             yv = aug.y(xs, u, q)
             h = ca.vertcat(xs[iv], yv[1], xs[m.x_names.index("engine.p_m")])
             meas = ca.Function("h", [xs, u, q], [h, ca.jacobian(h, xs), yv])
             self._funcs[variant] = (step, meas, names)
         return self._funcs[variant]
 
-    def _process_cov(self, names: tuple[str, ...], speed: float) -> np.ndarray:
+    def _process_cov(
+        self, names: tuple[str, ...], speed: float, brake_accel: float = 0.0
+    ) -> np.ndarray:
         from ptctrl.mpc.control_model import SCALES
 
         tn, sq = self.tuning, np.sqrt(self.dt)
-        std = [tn.state_walk * SCALES.get(n, 1.0) * sq for n in names[:-2]]
+        std = [tn.state_walk * SCALES.get(n, 1.0) * sq for n in names[: -len(ROAD_STATES)]]
         grade = tn.grade_walk * np.sqrt(abs(speed) * self.dt)  # per distance travelled
-        return np.diag(np.array([*std, grade, tn.mass_walk * sq]) ** 2)
+        Q = np.diag(np.array([*std, grade, tn.mass_walk * sq]) ** 2)
+        iv = names.index("vehicle.v")
+        Q[iv, iv] = tn.speed_walk**2 * self.dt + (tn.brake_gain * brake_accel * self.dt) ** 2
+        return Q
 
     # -- filter -------------------------------------------------------------------------
     def reset(self) -> None:
@@ -182,10 +214,10 @@ class RoadGradeMassEkf:
         _, _, names = self._functions(variant)
         n = len(names)
         x = np.array([SCALES.get(k, 0.0) for k in names], float)
-        x[-2:] = 0.0
+        x[_GRADE:] = 0.0
         P = np.diag([(0.5 * SCALES.get(k, 1.0)) ** 2 for k in names])
-        P[-2, -2] = self.tuning.grade_initial**2
-        P[-1, -1] = self.tuning.mass_initial**2
+        P[_GRADE, _GRADE] = self.tuning.grade_initial**2
+        P[_MASS, _MASS] = self.tuning.mass_initial**2
         for k in ("vehicle.v", "engine.w", "engine.p_m", *_ECU_STATES):
             if k in names:
                 x[names.index(k)] = float(y[k])
@@ -239,11 +271,11 @@ class RoadGradeMassEkf:
             S = H @ self.P @ H.T + R
         K = np.linalg.solve(S, H @ self.P).T
         if not adapt:
-            K[-2:] = 0.0
+            K[_GRADE:] = 0.0
         elif not adapt_mass:
-            K[-1] = 0.0
+            K[_MASS] = 0.0
         self.x = self.x + K @ nu
-        self.x[-2] = min(max(self.x[-2], -0.3), 0.3)  # no road is steeper than 30 %
+        self.x[_GRADE] = min(max(self.x[_GRADE], -0.3), 0.3)  # no road is steeper than 30 %
         I_KH = np.eye(len(self.x)) - K @ H
         self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form: stays symmetric
         for k in _ECU_STATES:
@@ -251,46 +283,43 @@ class RoadGradeMassEkf:
             self.x[i] = float(y[k])
             self.P[i, :] = 0.0
             self.P[:, i] = 0.0
-        self.x[-1] = max(self.x[-1], -0.5)  # a car is never half its empty mass
+        self.x[_MASS] = max(self.x[_MASS], -0.5)  # a car is never half its empty mass
         self.outputs = np.array(meas(self.x, u, q)[2]).ravel()
         return self.x.copy()
 
-    def predict(
-        self, u: np.ndarray, q: np.ndarray, *, adapt: bool = True, adapt_mass: bool = True
-    ) -> None:
-        """Time update over one sample with the pedals ``u`` applied and parameters ``q``
-        (``adapt`` false: the grade's and the mass's walks are not added;
-        ``adapt_mass`` false: the mass's)."""
+    def predict(self, u: np.ndarray, q: np.ndarray) -> None:
+        """Time update over one sample with the pedals ``u`` applied and parameters ``q``.
+
+        The grade's walk is added whether or not the grade is learnt at the next update
+        (the road changes under the car with the distance it travels, seen or not); its
+        uncertainty after a stretch where it was not learnt is what lets the next
+        updates move the grade rather than the mass."""
         if self.x is None or self.P is None or self.variant is None:
             return
         step, _, names = self._functions(self.variant)
-        xn, A = step(self.x, np.asarray(u, float)[:2], q)
+        xn, A, brake = step(self.x, np.asarray(u, float)[:2], q)
         A = np.array(A)
         speed = float(self.x[names.index("vehicle.v")])
         self.x = np.array(xn).ravel()
-        Q = self._process_cov(names, speed)
-        if not adapt:
-            Q[-2:, -2:] = 0.0
-        elif not adapt_mass:
-            Q[-1, -1] = 0.0
+        Q = self._process_cov(names, speed, float(brake))
         self.P = A @ self.P @ A.T + Q
 
     @property
     def grade(self) -> float:
         """Estimated road grade [rad]."""
-        return float(self.x[-2]) if self.x is not None else 0.0
+        return float(self.x[_GRADE]) if self.x is not None else 0.0
 
     @property
     def mass_factor(self) -> float:
         """Estimated mass over the model's [1]."""
-        return 1.0 + float(self.x[-1]) if self.x is not None else 1.0
+        return 1.0 + float(self.x[_MASS]) if self.x is not None else 1.0
 
     @property
     def std(self) -> tuple[float, float]:
         """Standard deviations of ``(grade [rad], mass factor [1])``."""
         if self.P is None:
             return math.nan, math.nan
-        return float(np.sqrt(self.P[-2, -2])), float(np.sqrt(self.P[-1, -1]))
+        return float(np.sqrt(self.P[_GRADE, _GRADE])), float(np.sqrt(self.P[_MASS, _MASS]))
 
     def state_std(self, name: str) -> float:
         """Standard deviation of the estimate of state ``name`` (NaN before the first)."""

@@ -16,7 +16,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from ptctrl.errors import PtctrlError
-from ptctrl.mpc.road_estimation import RoadGradeMassEkf
+from ptctrl.mpc.road_estimation import ROAD_STATES, RoadGradeMassEkf
 
 __all__ = ["GradeEstimateInput", "SensorFeedback", "announce_grade"]
 
@@ -47,20 +47,26 @@ class SensorFeedback:
     estimate: the control model's states, the brake torque the model gives, the speeds
     and the temperature as sensed (the lock-up slip controller needs the sensed turbine
     speed), and the ECU's own signals. The estimated grade, as the model's equivalent
-    (mass folded in, :meth:`RoadGradeMassEkf.equivalent_grade`), is announced to it
-    (:func:`announce_grade`) when ``announce`` is set. The variant follows the lock-up
-    clutch: locked when the last lock-up mode commanded is not ``open`` (the clutch
-    slips or holds) and the sensed slip is below 3 rad/s. The grade and the mass are
-    learnt only in traction (as the recursive estimators of Vahidi et al. 2005 do): not
-    below
-    :attr:`ADAPT_SPEED` (held at rest the brake carries the car, and the model fades the
-    brake out there), not while braking (the brake's gain is the least known force), not
-    within :attr:`ADAPT_AFTER_SHIFT` of a gear command (the model's gear is ideal, the
-    plant's shift takes its time). The mass is learnt only under excitation: with the
-    throttle open (at a closed throttle the engine's drag, the least known torque of
-    the model, pulls the car) and a sensed acceleration over the last second of at
-    least :attr:`MASS_EXCITATION` — at a steady speed only ``m·(g·sinθ + …)`` is
-    observed, one equation for two unknowns, and the grade's walk explains it.
+    (mass folded in, :meth:`RoadGradeMassEkf.equivalent_grade`) and followed along the
+    road over :attr:`ANNOUNCE_LENGTH`, is announced to it (:func:`announce_grade`) when
+    ``announce`` is set. The variant follows the lock-up clutch: locked when the last
+    lock-up mode commanded is not ``open`` (the clutch slips or holds) and the sensed
+    slip is below 3 rad/s. The grade is learnt whenever the car rolls under a known
+    gear: not below :attr:`ADAPT_SPEED` (held at rest the brake carries the car, and the
+    model fades the brake out there), not within :attr:`ADAPT_AFTER_SHIFT` of a gear
+    command (the model's gear is ideal, the plant's shift takes its time); under the
+    brake it is learnt with the brake's uncertainty in the force balance
+    (:attr:`RoadEkfTuning.brake_gain`), since a road ramping while the car brakes to a
+    stop would otherwise be found only at the next launch, by the mass. The mass is
+    learnt only in traction and under excitation (as the recursive estimators of Vahidi
+    et al. 2005): with the brake released over the last second, the throttle open (at a
+    closed throttle the engine's drag, the least known torque of the model, pulls the
+    car) and the car accelerated by it, a sensed acceleration over the last second of
+    at least :attr:`MASS_EXCITATION` (a deceleration with the throttle just open is a
+    pedal change-over, where the brake's and the engine's transients dominate the
+    force balance and pushed the mass by 3 % on a stop of UDDS) — at a steady
+    speed only ``m·(g·sinθ + …)`` is observed, one equation for two unknowns, and the
+    grade's walk explains it.
 
     Parameters
     ----------
@@ -89,6 +95,12 @@ class SensorFeedback:
     MASS_EXCITATION = 0.3
     #: Least throttle [1] at which the mass is learnt.
     MASS_THROTTLE = 0.02
+    #: Distance [m] over which the announced grade follows the estimate (first order
+    #: along the road): the MPCs preview the grade over their horizon (hundreds of
+    #: metres at speed), to which the estimate's sample-to-sample wander is noise that
+    #: would reach the pedals and the gear plan; a road's grade does not change within
+    #: a few car lengths.
+    ANNOUNCE_LENGTH = 20.0
 
     def __init__(
         self,
@@ -121,6 +133,8 @@ class SensorFeedback:
         self._states: dict[str, float] = {}
         self._adapt_mass = False
         self._speeds: deque[float] = deque(maxlen=11)
+        self._brakes: deque[float] = deque(maxlen=11)
+        self._announced: float | None = None
 
     def _q(self, y: Mapping[str, float]) -> np.ndarray:
         ratio, eff = self._gears[self.gear]
@@ -131,23 +145,24 @@ class SensorFeedback:
 
         ekf = self.ekf
         if self._last is not None:
-            ekf.predict(*self._last, adapt=self._adapt, adapt_mass=self._adapt_mass)
+            ekf.predict(*self._last)
         slip = abs(float(y["engine.w"]) - float(y["converter.w_t"]))
         variant = "locked" if self.lockup != "open" and slip < 3.0 else "open"
         u = np.array([float(y["engine.throttle"]), float(y["brake.command"])])
         q = self._q(y)
         self._adapt = (
             float(y["vehicle.v"]) >= self.ADAPT_SPEED
-            and u[1] <= 0.01
             and t - self._t_shift >= self.ADAPT_AFTER_SHIFT
         )
         speeds = self._speeds
         speeds.append(float(y["vehicle.v"]))
+        self._brakes.append(u[1])
         accel = (speeds[-1] - speeds[0]) / max(self.ekf.dt * (len(speeds) - 1), 1e-9)
         self._adapt_mass = (
             self._adapt
+            and max(self._brakes) <= 0.01
             and len(speeds) == speeds.maxlen
-            and abs(accel) >= self.MASS_EXCITATION
+            and accel >= self.MASS_EXCITATION
             and u[0] >= self.MASS_THROTTLE
         )
         x = ekf.update(variant, y, u, q, adapt=self._adapt, adapt_mass=self._adapt_mass)
@@ -155,14 +170,23 @@ class SensorFeedback:
         # MPC solving this variant)
         est = self._states
         est.update(y)
-        est.update(zip(ekf.names[:-2], map(float, x[:-2]), strict=True))
+        n = len(ekf.names) - len(ROAD_STATES)
+        est.update(zip(ekf.names[:n], map(float, x[:n]), strict=True))
         est["engine.torque_brake"] = float(ekf.outputs[3])
         est["engine.w"] = float(y["engine.w"]) if variant == "locked" else est["engine.w"]
         missing = [n for n in self.controller.measurements if n not in est]
         if missing:
             raise PtctrlError(f"sensor feedback: no sensor or estimate provides {missing}")
+        equivalent = ekf.equivalent_grade()
+        if self._announced is None:
+            self._announced = equivalent
+        else:
+            travelled = abs(float(est["vehicle.v"])) * ekf.dt
+            self._announced += -np.expm1(-travelled / self.ANNOUNCE_LENGTH) * (
+                equivalent - self._announced
+            )
         if self.announce:
-            announce_grade(self.controller, ekf.equivalent_grade())
+            announce_grade(self.controller, self._announced)
         action = self.controller.step(t, {n: est[n] for n in self.controller.measurements})
         gear = action.modes.get("gearbox.gear")
         if gear is not None:
@@ -182,7 +206,8 @@ class SensorFeedback:
             "mass_factor": ekf.mass_factor,
             "grade_std": s_grade,
             "mass_factor_std": s_mass,
-            "equivalent_grade": ekf.equivalent_grade(),
+            "equivalent_grade": equivalent,
+            "announced_grade": self._announced,
             "variant": variant,
             "adapt": self._adapt,
             "adapt_mass": self._adapt_mass,
