@@ -98,9 +98,10 @@ class SensorFeedback:
     #: Distance [m] over which the announced grade follows the estimate (first order
     #: along the road): the MPCs preview the grade over their horizon (hundreds of
     #: metres at speed), to which the estimate's sample-to-sample wander is noise that
-    #: would reach the pedals and the gear plan; a road's grade does not change within
-    #: a few car lengths.
-    ANNOUNCE_LENGTH = 20.0
+    #: would reach the pedals and the gear plan. 60 m lags a 6 %-in-150 m ramp by 2.4 %
+    #: at most, which the speed feedback takes up (measured on UDDS: speed RMS
+    #: +0.04 km/h against the true grade, jerk +7 %, against +11 % at 20 m).
+    ANNOUNCE_LENGTH = 60.0
 
     def __init__(
         self,

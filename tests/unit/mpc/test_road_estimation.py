@@ -55,7 +55,7 @@ def test_the_ekf_learns_the_payload_from_the_first_launch() -> None:
     strict=True,
     reason="a trip that starts uphill: grade and mass are told apart only by the "
     "launch's varying acceleration, and the model's force error splits between them "
-    "(measured: grade RMS 0.64 %, the mass ~5 % low)",
+    "(measured: grade RMS ~0.6 %, the mass ~5 % low)",
 )
 def test_the_ekf_learns_grade_and_payload_from_a_launch_uphill() -> None:
     grade_rms, mass_max = _errors_after_launch(0.03, 1.1)
