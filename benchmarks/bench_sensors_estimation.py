@@ -156,7 +156,7 @@ def measure(args: argparse.Namespace) -> dict[str, dict[str, float]]:
         start=args.start,
         duration=args.duration,
         road_grade=grade,
-        plant_overrides={"vehicle.m": args.mass * float(values["vehicle.m"])},
+        mass_factor=args.mass,
     )
     out: dict[str, dict[str, float]] = {}
     traces: dict[str, np.ndarray] = {}
@@ -191,17 +191,12 @@ def measure(args: argparse.Namespace) -> dict[str, dict[str, float]]:
             "wall_s": wall,
         }
         if on_sensors:
-            t = run.run.t
+            errors = run.estimation_errors(args.settle)  # against the plant's grade and mass
+            row["grade_rms_error_percent"] = errors.grade_rms_error_percent
+            row["mass_max_error_percent"] = errors.mass_max_error_percent
+            row["mass_final_error_percent"] = errors.mass_final_error_percent
             est = [a.info["estimate"] for a in run.run.actions]
-            g = np.array([e["grade"] for e in est])
-            m = np.array([e["mass_factor"] for e in est])
-            true = np.array([grade(x) for x in t])
-            sel = t >= args.settle
-            row["grade_rms_error_percent"] = float(
-                100 * np.sqrt(np.mean((np.tan(g[sel]) - np.tan(true[sel])) ** 2))
-            )
-            row["mass_max_error_percent"] = float(100 * np.max(np.abs(m[sel] / args.mass - 1)))
-            row["mass_final_error_percent"] = float(100 * (m[-1] / args.mass - 1))
+            true = np.asarray(run.run.result["vehicle.grade"], float)
             keys = ("grade", "equivalent_grade", "announced_grade", "mass_factor")
             for key in (*keys, "grade_std", "mass_factor_std", "adapt", "adapt_mass"):
                 traces[f"{name}.estimate.{key}"] = np.array([float(e[key]) for e in est])
