@@ -768,8 +768,8 @@ def build_integrator_request(request_file: str) -> None:
     _jit_build(req["name"], build, tuple(req["flags"]), folder, path)
 
 
-def _start_waiting(force: BackgroundLibrary | None = None) -> None:
-    while _WAITING and (len(_RUNNING) < MAX_BACKGROUND or force is not None):
+def _start_waiting(force: BackgroundLibrary | None = None, limit: int = MAX_BACKGROUND) -> None:
+    while _WAITING and (len(_RUNNING) < limit or force is not None):
         nxt = force if force in _WAITING else _WAITING[0]
         _WAITING.remove(nxt)
         nxt._start()
@@ -837,19 +837,31 @@ def background_library(
     return handle
 
 
+def _cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def finish_background() -> int:
     """Wait for every queued and running background compile; returns how many there were.
 
     Run at interpreter exit, so that what a run started is in the cache for the next run
-    (which then compiles nothing and writes nothing). A Ctrl-C meanwhile stops the
-    compilers and removes their build folders.
+    (which then compiles nothing and writes nothing). The run no longer needs a core, so
+    the queue drains with one compiler per core. A Ctrl-C meanwhile stops the compilers
+    and removes their build folders.
     """
     handles = [h for h in (*_RUNNING, *_WAITING) if h._owner == os.getpid()]
     if handles:
         note(f"finishing {len(handles)} background compile(s) for the cache (Ctrl-C skips)")
     try:
-        for handle in handles:
-            handle.wait()
+        while any(h._done is None for h in handles):
+            _start_waiting(limit=_cores())
+            for handle in list(_RUNNING):
+                handle.result()  # a finished one is loaded, and frees its place
+            time.sleep(0.01)
     except KeyboardInterrupt:
         for handle in [*_WAITING, *_RUNNING]:
             handle.cancel()

@@ -237,11 +237,14 @@ def mean_value_parameters(values: Mapping[str, float]) -> ParameterSet:
 
 
 #: With ``solver_defaults(jit=True)``: the integration steps a mode of the mean-value
-#: powertrain takes in the virtual machine before it is compiled. WLTC enters 44 mode
-#: combinations, most of them for a few shift transients: at 300 steps 15 of them earn
-#: their compile (30 functions, ~20 s of compiler CPU) instead of all (84, ~60 s), for
-#: 13 % more CPU in a warm run (16.4 against 14.5 s over WLTC at 0.1 s samples).
-JIT_AFTER_STEPS = 300
+#: powertrain takes in the virtual machine before it is compiled. WLTC at 0.1 s samples
+#: enters 44 mode combinations, most of them for a few shift transients; at 600 steps 10
+#: of them earn their compile (20 functions, ~11 s of compiler CPU, against 84 and ~52 s
+#: when every mode compiles on entry). Measured on the idle 2-core machine, cold
+#: ``ptctrl simulate --cycle wltc``: 24.5 / 29.7 s (300 steps: 28.1-31.4 s; 150: 30.0 /
+#: 34.1 s; every mode on entry in the foreground: 70 s); warm, the modes left in the
+#: virtual machine cost ~25 % more CPU than all compiled (20-23 s against 16.6 s).
+JIT_AFTER_STEPS = 600
 
 
 def solver_defaults(engine: str = "mvem", *, jit: bool = False) -> SolverOptions:

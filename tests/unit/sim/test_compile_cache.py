@@ -158,9 +158,9 @@ def _listing(folder: Path) -> dict[str, tuple[int, int]]:
 @pytest.mark.parametrize(
     "command",
     [
-        # 120 s: the first mode (idle, then the launch) earns its compile
-        # (powertrain.JIT_AFTER_STEPS), in the background, finished at exit
-        ["simulate", "--cycle", "udds", "--duration", "120"],
+        # 300 s: the busiest mode earns its compile (powertrain.JIT_AFTER_STEPS, 600
+        # steps), in the background, finished at exit
+        ["simulate", "--cycle", "udds", "--duration", "300"],
         ["closed-loop", "--cycle", "udds", "--duration", "5", "--controller", "throttle-mpc"],
     ],
     ids=["simulate", "closed-loop"],
