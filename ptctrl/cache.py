@@ -70,6 +70,7 @@ __all__ = [
     "cache_dir",
     "cache_info",
     "cached_jit_function",
+    "cancel_background",
     "clear_cache",
     "compiler_available",
     "enforce_size_bound",
@@ -845,6 +846,16 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
+def cancel_background() -> int:
+    """Stop every queued and running background compile of this process (a Ctrl-C: the
+    user wants the command to end, not the cache to fill); returns how many there were.
+    Their build folders go; nothing half-built is stored."""
+    handles = [h for h in (*_WAITING, *_RUNNING) if h._owner == os.getpid()]
+    for handle in handles:
+        handle.cancel()
+    return len(handles)
+
+
 def finish_background() -> int:
     """Wait for every queued and running background compile; returns how many there were.
 
@@ -863,8 +874,7 @@ def finish_background() -> int:
                 handle.result()  # a finished one is loaded, and frees its place
             time.sleep(0.01)
     except KeyboardInterrupt:
-        for handle in [*_WAITING, *_RUNNING]:
-            handle.cancel()
+        cancel_background()
     return len(handles)
 
 

@@ -79,6 +79,14 @@ def _one_line(message: str) -> str:
     return "; ".join(line.strip() for line in message.splitlines() if line.strip())
 
 
+def _cancel_background_compiles() -> None:
+    """Background compiles end with an interrupted command (not at exit, after it)."""
+    # a command that never loaded the cache started none (and Ctrl-C imports no CasADi)
+    cache = sys.modules.get("ptctrl.cache")
+    if cache is not None:
+        cache.cancel_background()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``ptctrl`` with ``argv`` (default ``sys.argv[1:]``); return the exit code.
 
@@ -113,6 +121,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         message = f"{where}{exc.strerror or exc}"
     except KeyboardInterrupt:
+        _cancel_background_compiles()
         print("ptctrl: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug in ptctrl, not in the user's input: say so, briefly

@@ -82,19 +82,52 @@ def test_ctrl_c_during_a_simulation(tmp_path: Path) -> None:
     assert not (out / "kpis.json").exists()
 
 
+#: A run whose every mode compiles in the foreground on entry (CasADi's shell JIT, through
+#: system(), which ignores SIGINT while the compiler runs), stopped like the command line.
+FOREGROUND_COMPILE = """
+import sys
+from dataclasses import replace
+from ptctrl.cycles import load_cycle
+from ptctrl.powertrain import run_cycle, solver_defaults
+try:
+    run_cycle(load_cycle("udds").segment(0.0, 5.0),
+              options=replace(solver_defaults(), jit=True))
+except KeyboardInterrupt:
+    print("ptctrl: interrupted", file=sys.stderr)
+    sys.exit(130)
+"""
+
+
 def test_ctrl_c_during_a_compile(tmp_path: Path) -> None:
-    cache, out = tmp_path / "cache", tmp_path / "out"
+    cache = tmp_path / "cache"
     code, latency, _, err = _interrupt(
-        ["simulate", "--cycle", "udds", "--duration", "5", "--out", str(out)],
+        [],
         r"^compiling function 1 ",
         tmp_path,
         env={"PTCTRL_CACHE_DIR": str(cache)},
         delay=0.3,  # the compiler is running
+        command=[sys.executable, "-c", FOREGROUND_COMPILE],
     )
     _assert_interrupted(code, latency, err)
     assert "internal error" not in err
+    assert not list(cache.glob("*.casadi")), "a compiled function was stored half-done"
+
+
+def test_ctrl_c_during_a_background_compile(tmp_path: Path) -> None:
+    """The command line's compiles run in the background (a worker process, a compiler):
+    they stop with the command, store nothing half-done and leave no build folder."""
+    cache, out = tmp_path / "cache", tmp_path / "out"
+    code, latency, _, err = _interrupt(
+        ["simulate", "--cycle", "udds", "--duration", "300", "--out", str(out)],
+        r"^compiling function 1 .*in the background",
+        tmp_path,
+        env={"PTCTRL_CACHE_DIR": str(cache)},
+        delay=0.3,  # the worker is compiling
+    )
+    _assert_interrupted(code, latency, err)
     assert not (out / "kpis.json").exists()
     assert not list(cache.glob("*.casadi")), "a compiled function was stored half-done"
+    assert not [p for p in cache.iterdir() if p.is_dir()], "a build folder was left"
 
 
 #: An IPOPT solve interrupted: CasADi turns the Ctrl-C into a stopped solve and returns.
