@@ -601,16 +601,17 @@ class BackgroundLibrary:
             cg.generate()
         finally:
             os.chdir(cwd)
-        n_queued = len(_WAITING)
-        _announce(
-            f"{self.function.name()} in the background"
-            + (f", {n_queued} more queued" if n_queued else "")
-        )
-        self._proc = subprocess.Popen(
+        self._launch(
+            self.function.name(),
             [_compiler(), *self.flags, "-fPIC", "-shared", str(source), "-o", "lib.so", "-lm"],
-            cwd=self._tmp,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
+        )
+
+    def _launch(self, what: str, argv: list[str]) -> None:
+        """Say what starts compiling (and how many wait), start ``argv`` in the build folder."""
+        n_queued = len(_WAITING)
+        _announce(f"{what} in the background" + (f", {n_queued} more queued" if n_queued else ""))
+        self._proc = subprocess.Popen(
+            argv, cwd=self._tmp, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
         )
         _RUNNING.append(self)
 
@@ -694,19 +695,10 @@ class BackgroundIntegrator(BackgroundLibrary):
         request.write_text(
             json.dumps({**self.request, "flags": list(self.flags), "path": str(self.lib)})
         )
-        n_queued = len(_WAITING)
-        _announce(
-            f"{self.request['name']} (integrator) in the background"
-            + (f", {n_queued} more queued" if n_queued else "")
-        )
         code = "import sys; from ptctrl.cache import build_integrator_request as b; b(sys.argv[1])"
-        self._proc = subprocess.Popen(
-            [sys.executable, "-c", code, str(request)],
-            cwd=self._tmp,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
+        self._launch(
+            f"{self.request['name']} (integrator)", [sys.executable, "-c", code, str(request)]
         )
-        _RUNNING.append(self)
 
     def _finish(self, ok: bool) -> None:
         assert self._tmp is not None
