@@ -336,10 +336,12 @@ def _sensed(runs: Mapping[str, ClosedLoopRunLike]) -> dict[str, SensedRunLike]:
     }
 
 
-def add_estimation_section(page: HtmlPage, runs: Mapping[str, SensedRunLike]) -> None:
-    """The estimator's errors per run on sensors (a table) and its estimates against the
+def add_estimation_section(
+    page: HtmlPage, runs: Mapping[str, SensedRunLike], errors: Mapping[str, Any]
+) -> None:
+    """The estimator's errors per run on sensors (a table of ``errors``, each run's
+    :class:`~ptctrl.evaluation.estimation.EstimationErrors`) and its estimates against the
     plant's truth with their ±2σ bands (a figure per run)."""
-    errors = {n: r.estimation_errors() for n, r in runs.items()}
     page.heading("Estimation on sensors")
     settle = {e.settle_s for e in errors.values()}
     page.paragraph(
@@ -441,7 +443,8 @@ def write_closed_loop_report(
     constraints = constraints or DrivabilityConstraints.default()
     drivability = {n: check_drivability(runs[n].run, constraints) for n in names}
     sensed = _sensed(runs)
-    estimation = {n: {"estimation": r.estimation_errors().to_dict()} for n, r in sensed.items()}
+    errors = {n: r.estimation_errors() for n, r in sensed.items()}
+    estimation = {n: {"estimation": e.to_dict()} for n, e in errors.items()}
     (out_dir / "kpis.json").write_text(
         json.dumps(
             {
@@ -517,7 +520,7 @@ def write_closed_loop_report(
     page.figure(fig, _histogram_caption(runs))
     plt.close(fig)
     if sensed:
-        add_estimation_section(page, sensed)
+        add_estimation_section(page, sensed, errors)
     if robustness is not None:
         add_robustness_section(page, robustness)
     return page.write(out_dir / "index.html")
